@@ -1,0 +1,51 @@
+"""The ``costal`` command line.
+
+Subcommands: ``run`` (Algorithm 1 for one surface, several policies and trials in lockstep),
+``surfaces`` and ``policies`` (list the registries). Campaign, report, render and doctor
+commands live with the packages that implement them and are loaded when used, so the core
+stays free of their dependencies (see `costal.commands`).
+
+Every `CostalError` becomes a one-line message on stderr and exit status 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+
+from costal.errors import CostalError
+
+EXIT_USAGE = 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``costal`` console script."""
+    from costal.commands import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "handler"):
+        parser.print_help()
+        return EXIT_USAGE
+    start = time.perf_counter()
+    try:
+        code = args.handler(args)
+    except CostalError as exc:
+        print(f"costal: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("costal: interrupted", file=sys.stderr)
+        return 130
+    if code == 0 and args.command == "run":
+        print(f"wall time {time.perf_counter() - start:.1f} s")
+    return int(code or 0)
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

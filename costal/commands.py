@@ -1,0 +1,132 @@
+"""Argument parsing and handlers of the core subcommands (``run``, ``surfaces``, ``policies``).
+
+Handlers import what they need when they run: ``costal surfaces`` does not load torch.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from costal.errors import CostalError, InputError
+
+DEFAULT_POLICIES = ("constrained:2",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="costal", description="Cost-aware active learning for robotic exploration.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run Algorithm 1: policies x trials on one surface, in lockstep")
+    add_surface_options(run)
+    run.add_argument("--policy", action="append", dest="policies", metavar="SPEC",
+                     help="query policy, repeatable: conventional, normalized, constrained:K, ... (default constrained:2)")
+    run.add_argument("--trials", type=int, default=1, help="paired trials per policy (default 1)")
+    run.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    run.add_argument("--out", required=True, help="output directory")
+    add_loop_options(run)
+    run.set_defaults(handler=cmd_run)
+
+    surfaces = sub.add_parser("surfaces", help="list the registered surfaces")
+    surfaces.set_defaults(handler=cmd_surfaces)
+    policies = sub.add_parser("policies", help="list the registered query policies")
+    policies.set_defaults(handler=cmd_policies)
+
+    from costal.plugins import add_plugin_commands
+
+    add_plugin_commands(sub)
+    return parser
+
+
+def add_surface_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--surface", default="townsend", help="surface name or module:callable (default townsend)")
+    parser.add_argument("--lamp", help="lunar: LAMP ratio GeoTIFF (else $COSTAL_LUNAR_DIR)")
+    parser.add_argument("--dem", help="lunar: DEM GeoTIFF, float metres or LOLA int16 (else $COSTAL_LUNAR_DIR)")
+
+
+def add_loop_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--mover", default="kinematic", help="kinematic (default) or rover")
+    parser.add_argument("--fit", default="paper", help="learner fitting preset: paper (default) or fast")
+    parser.add_argument("--budget", type=int, help="active-learning iterations (default: grid points / 4)")
+    parser.add_argument("--compat", action="append", metavar="NAMES",
+                        help="reference-script behaviours: scripts, sqrt-horizon, width-score, script-walk, unsampled-rmse, settling")
+
+
+def surface_options(args: argparse.Namespace) -> dict[str, Any]:
+    return {k: v for k, v in (("lamp", args.lamp), ("dem", args.dem)) if v is not None}
+
+
+def loop_config(args: argparse.Namespace):
+    """`LoopConfig` from the shared loop options."""
+    from costal.compat import Compat
+    from costal.loop import LoopConfig
+    from models import PRESETS
+
+    if args.fit not in PRESETS:
+        raise InputError(f"unknown fitting preset {args.fit!r}; choose one of: {', '.join(sorted(PRESETS))}")
+    if args.budget is not None and args.budget < 1:
+        raise InputError(f"--budget must be a positive number of iterations, got {args.budget}")
+    return LoopConfig(budget=args.budget, compat=Compat.parse(args.compat), fit=PRESETS[args.fit])
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from costal.loop import RunSpec, run_lockstep
+    from costal.movers import make_mover
+    from costal.policies import make_policy
+    from costal.provenance import versions
+    from costal.rundir import write_run_dir
+    from costal.summary import format_summary
+    from costal.surfaces import get_surface
+
+    if args.trials < 1:
+        raise InputError(f"--trials must be >= 1, got {args.trials}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    config = loop_config(args)
+    policies = list(args.policies or DEFAULT_POLICIES)
+    for spec in policies:
+        make_policy(spec, config.compat)  # validate every spec before any work
+    surface = get_surface(args.surface, **surface_options(args))
+    budget = config.budget_for(surface)
+    mover = make_mover(args.mover, surface)
+    specs = [RunSpec(policy=p, trial=t) for t in range(args.trials) for p in policies]
+    with tqdm(total=budget + 1, desc=f"{surface.name} x{len(specs)} runs", unit="it", leave=False) as bar:
+        results = run_lockstep(surface, specs, seed=args.seed, mover=mover, config=config,
+                               progress=lambda i, n: bar.update(1))
+    out = Path(args.out).expanduser()
+    write_run_dir(out, results, {
+        "command": "run", "surface": surface.name, "surface_options": surface_options(args),
+        "policies": policies, "trials": args.trials, "seed": args.seed, "mover": args.mover,
+        "fit": args.fit, "budget": budget, "compat": config.compat.names(),
+        "world_scale": {"horizontal_m": surface.world_scale.horizontal_m, "vertical_m": surface.world_scale.vertical_m},
+        "versions": versions(),
+    })
+    print(format_summary(results))
+    print(f"wrote {out}")
+    failed = [r for r in results if not r.ok]
+    return 1 if failed else 0
+
+
+def cmd_surfaces(args: argparse.Namespace) -> int:
+    from costal.surfaces import SURFACES, get_surface
+
+    for entry in SURFACES:
+        try:
+            s = get_surface(entry.name)
+            detail = f"{s.shape[0]}x{s.shape[1]}={s.size} points, dx={s.dx:g}, range={s.value_range:.3f} (normalising {s.normalising_range:g}), budget {s.budget}"
+        except CostalError as exc:
+            detail = f"unavailable here: {' '.join(str(exc).split())[:160]}"
+        print(f"{entry.name:10s} {entry.summary}\n{'':10s} {detail}")
+    return 0
+
+
+def cmd_policies(args: argparse.Namespace) -> int:
+    from costal.policies import PAPER_POLICIES, POLICIES
+
+    for entry in POLICIES:
+        print(f"{entry.name:14s} {entry.summary}")
+    print(f"\nthe paper's eight: {' '.join(PAPER_POLICIES)}")
+    return 0

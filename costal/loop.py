@@ -1,0 +1,273 @@
+"""Algorithm 1 over a batch of runs in lockstep.
+
+All runs of a batch share one surface; each is one policy on one trial. Every iteration refits
+every run's GP from its own data (runs with equal training-set sizes are fitted together as one
+batch of independent GPs), predicts over the whole grid, records the model's errors for the
+sample just taken, lets each run's policy pick its next point, and drives all legs together
+through the mover (`Mover.move_many`, where the rover may simulate them in parallel).
+
+Budget: `i_max = int(N / 4)` active-learning iterations after initialisation (the scripts'
+budget; the paper quotes `i_max - 1`). The trace has `i_max + 1` RMSE values: index 0 after the
+initial fit (Algorithm 1, line 13), index `i` after the `i`-th pick.
+
+A leg that fails (`ok=False`) is not retried: the sample is taken at the grid point nearest to
+where the agent stopped (if that point is new), the unreachable goal is excluded from later
+candidates, and the next pick starts from the real stop position.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from costal.compat import Compat
+from costal.costs import CostModel, make_cost_model
+from costal.errors import FitError, InputError
+from costal.initialisation import WalkConfig, initial_walk
+from costal.metrics import run_metrics
+from costal.movers.base import Leg, MoveRequest, Mover
+from costal.policies import CandidateView, QueryPolicy, make_policy
+from costal.records import RunResult, to_frame
+from costal.seeding import trial_generator
+from costal.surfaces.base import Surface
+from models import FitConfig, GPLearner, Hyperparameters, Learner, ModelFitError, PAPER
+
+ProgressFn = Callable[[int, int], None]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopConfig:
+    """Args:
+    budget: active-learning iterations; None = the surface's `int(N / 4)`.
+    walk: the initial random walk (Algorithm 1, lines 8-12).
+    compat: reference-script behaviours to reproduce.
+    fit: learner fitting options (paper: Adam, lr 0.1, 100 iterations, from scratch).
+    """
+
+    budget: int | None = None
+    walk: WalkConfig = field(default_factory=WalkConfig)
+    compat: Compat = field(default_factory=Compat)
+    fit: FitConfig = PAPER
+
+    def __post_init__(self) -> None:
+        if self.budget is not None and (not isinstance(self.budget, int) or isinstance(self.budget, bool) or self.budget < 1):
+            raise InputError(f"budget must be a positive whole number of iterations, got {self.budget!r}")
+        if self.compat.script_walk and not self.walk.script_walk:
+            object.__setattr__(self, "walk", WalkConfig(steps=self.walk.steps, radius_dx=self.walk.radius_dx, script_walk=True))
+
+    def budget_for(self, surface: Surface) -> int:
+        """The iteration budget on `surface`, checked against the grid size."""
+        budget = self.budget if self.budget is not None else surface.budget
+        room = surface.size - (self.walk.steps + 1)
+        if budget > room:
+            raise InputError(
+                f"budget {budget} is larger than the {room} grid points left after initialisation on "
+                f"{surface.name!r} ({surface.size} points); use --budget <= {room}"
+            )
+        return budget
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunSpec:
+    """One run of a batch: `policy` (a CLI spec) on trial `trial`."""
+
+    policy: str
+    trial: int
+
+    def run_id(self, surface: str) -> str:
+        return f"{surface}/{self.policy}/trial{self.trial:03d}"
+
+
+class _Run:
+    """Mutable state of one run while the batch advances."""
+
+    def __init__(self, k: int, spec: RunSpec, policy: QueryPolicy, cost: CostModel, observed: np.ndarray, surface: Surface, seed: int) -> None:
+        self.k, self.spec, self.policy, self.cost, self.observed = k, spec, policy, cost, observed
+        self.identity = {"run_id": spec.run_id(surface.name), "surface": surface.name, "policy": spec.policy, "trial": spec.trial, "seed": seed}
+        self.sampled = np.zeros(surface.size, dtype=bool)
+        self.blocked = np.zeros(surface.size, dtype=bool)
+        self.samples: list[int] = []
+        self.position = np.zeros(2)
+        self.last_sample_xy: np.ndarray | None = None
+        self.rows: list[dict[str, object]] = []
+        self.trajectories: list[np.ndarray] = []
+        self.costs: list[np.ndarray] = []  # per trace index: planar, legacy, path_m, energy_J
+        self.hyper: Hyperparameters | None = None
+        self.error: str | None = None
+        # The latest fit's prediction over the whole grid, `(N,)` each.
+        self.mean = np.zeros(surface.size)
+        self.var = np.zeros(surface.size)
+        self.noise = 0.0
+
+    def take(self, surface: Surface, leg: Leg | None, goal: int, phase: str, iteration: int) -> None:
+        index = goal if leg is None or leg.ok else surface.nearest_index(leg.end_xy)
+        if leg is not None and not leg.ok:
+            self.blocked[goal] = True
+        new = not self.sampled[index]
+        xy = surface.points[index]
+        legacy = 0.0 if self.last_sample_xy is None else float(np.sum((xy - self.last_sample_xy) ** 2))
+        if new:
+            self.sampled[index] = True
+            self.samples.append(index)
+            self.last_sample_xy = xy
+        self.position = xy.copy() if leg is None else np.asarray(leg.end_xy, dtype=float)
+        planar = 0.0 if leg is None else float(np.linalg.norm(np.asarray(leg.end_xy) - np.asarray(leg.start_xy)))
+        row = dict(self.identity, step=len(self.rows), phase=phase, iteration=iteration, goal_index=goal, index=index,
+                   new_sample=new, x1=xy[0], x2=xy[1], y_obs=self.observed[index], n_train=len(self.samples),
+                   rmse_all=np.nan, rmse_unsampled=np.nan, mean_var=np.nan, noise_var=np.nan, fit_s=np.nan,
+                   leg_planar=planar, leg_legacy=legacy,
+                   leg_planar_m=0.0 if leg is None else leg.planar_m, leg_path_m=0.0 if leg is None else leg.path_length_m,
+                   leg_energy_J=0.0 if leg is None else leg.energy_J, leg_duration_s=0.0 if leg is None else leg.duration_s,
+                   leg_ok=True if leg is None else bool(leg.ok), leg_reason="start" if leg is None else leg.reason)
+        self.rows.append(row)
+        if leg is not None:
+            self.cost.update(leg)
+            self.trajectories.append(np.asarray(leg.trajectory, dtype=float))
+        cost = np.array([planar, legacy, row["leg_path_m"], row["leg_energy_J"]], dtype=float)
+        if phase == "init" and self.costs:
+            self.costs[0] = self.costs[0] + cost
+        else:
+            self.costs.append(cost)
+
+
+def run_lockstep(
+    surface: Surface,
+    specs: Sequence[RunSpec],
+    *,
+    seed: int,
+    mover: Mover,
+    config: LoopConfig | None = None,
+    learner: Learner | None = None,
+    progress: ProgressFn | None = None,
+) -> list[RunResult]:
+    """Run Algorithm 1 for every spec on `surface` in lockstep.
+
+    Args:
+        surface: the environment (all runs share it).
+        specs: one per run; runs of the same trial share start, noise field and initial walk.
+        seed: campaign seed (see `costal.seeding`).
+        mover: bound to `surface`; its run ids are the positions in `specs`.
+        config: loop options.
+        learner: defaults to `GPLearner(config.fit)`.
+        progress: called as `progress(iteration, budget)` after each iteration.
+
+    Returns:
+        One `RunResult` per spec, in order. A run whose GP fit fails numerically carries an
+        error; the others complete.
+
+    Raises:
+        InputError: bad policy specs, duplicate runs, or a budget the grid cannot hold.
+    """
+    config = config or LoopConfig()
+    learner = learner or GPLearner(config.fit)
+    budget = config.budget_for(surface)
+    if len({(s.policy, s.trial) for s in specs}) != len(specs):
+        raise InputError("each (policy, trial) pair may appear only once in a batch")
+    policies = [make_policy(s.policy, config.compat) for s in specs]
+    trials: dict[int, tuple[np.ndarray, list[int]]] = {}
+    for spec in specs:
+        if spec.trial not in trials:
+            rng = trial_generator(seed, surface.name, spec.trial)
+            observed = surface.observe(rng)
+            trials[spec.trial] = (observed, initial_walk(surface, rng, config.walk))
+    runs = [
+        _Run(k, spec, policy, make_cost_model(policy.cost_model, surface), trials[spec.trial][0], surface, seed)
+        for k, (spec, policy) in enumerate(zip(specs, policies))
+    ]
+    _initialise(surface, runs, mover, {t: walk for t, (_, walk) in trials.items()})
+    for iteration in range(budget + 1):
+        active = [r for r in runs if r.error is None]
+        _fit_and_score(surface, active, learner, config)
+        if iteration < budget:
+            moving = [r for r in active if r.error is None]
+            goals = [_pick(surface, r) for r in moving]
+            moving, goals = [r for r, g in zip(moving, goals) if g is not None], [g for g in goals if g is not None]
+            requests = [MoveRequest(r.k, r.position, surface.points[g]) for r, g in zip(moving, goals)]
+            for run, goal, leg in zip(moving, goals, mover.move_many(requests)):
+                run.take(surface, leg, goal, "al", iteration + 1)
+        if progress is not None:
+            progress(iteration, budget)
+    return [_finish(surface, r, budget, config) for r in runs]
+
+
+def _initialise(surface: Surface, runs: list[_Run], mover: Mover, walks: dict[int, list[int]]) -> None:
+    for run in runs:
+        run.take(surface, None, walks[run.spec.trial][0], "init", 0)
+    longest = max(len(w) for w in walks.values())
+    for step in range(1, longest):
+        movers = [r for r in runs if step < len(walks[r.spec.trial])]
+        requests = [MoveRequest(r.k, r.position, surface.points[walks[r.spec.trial][step]]) for r in movers]
+        for run, leg in zip(movers, mover.move_many(requests)):
+            run.take(surface, leg, walks[run.spec.trial][step], "init", 0)
+
+
+def _fit_and_score(surface: Surface, runs: list[_Run], learner: Learner, config: LoopConfig) -> None:
+    groups: dict[int, list[_Run]] = defaultdict(list)
+    for run in runs:
+        groups[len(run.samples)].append(run)
+    for members in groups.values():
+        for run, prediction, seconds in _fit_group(surface, members, learner, config):
+            run.hyper = prediction[3]
+            mean, var, noise = prediction[0], prediction[1], prediction[2]
+            row = run.rows[-1]
+            row["rmse_all"] = float(np.sqrt(np.mean((mean - surface.truth) ** 2)))
+            unsampled = ~run.sampled
+            row["rmse_unsampled"] = float(np.sqrt(np.mean((mean[unsampled] - run.observed[unsampled]) ** 2))) if unsampled.any() else np.nan
+            row["mean_var"] = float(np.mean(var))
+            row["noise_var"] = noise
+            row["fit_s"] = seconds
+            run.mean, run.var, run.noise = mean, var, noise
+
+
+def _fit_group(surface: Surface, members: list[_Run], learner: Learner, config: LoopConfig):
+    X = np.stack([surface.points[r.samples] for r in members])
+    y = np.stack([r.observed[r.samples] for r in members])
+    init = None
+    if config.fit.warm_start and all(r.hyper is not None for r in members):
+        init = Hyperparameters.stack([r.hyper for r in members])  # type: ignore[misc]
+    try:
+        fitted = learner.fit(X, y, init=init)
+    except ModelFitError as exc:
+        if len(members) == 1:
+            members[0].error = f"GP fit failed at n={len(members[0].samples)}: {exc}"
+            return []
+        # Refit one by one so that one bad data set does not stop its batch-mates.
+        return [out for r in members for out in _fit_group(surface, [r], learner, config)]
+    grid = np.broadcast_to(surface.points, (len(members), *surface.points.shape))
+    pred = fitted.predict(np.ascontiguousarray(grid))
+    seconds = fitted.fit_seconds / len(members)
+    hyper = fitted.hyperparameters
+    return [
+        (r, (pred.mean[b], pred.var[b], float(pred.noise[b]), hyper.take([b])), seconds)
+        for b, r in enumerate(members)
+    ]
+
+
+def _pick(surface: Surface, run: _Run) -> int | None:
+    candidates = np.flatnonzero(~run.sampled & ~run.blocked)
+    if candidates.size == 0:
+        run.error = "no reachable unsampled grid point is left"
+        return None
+    view = CandidateView(mean=run.mean[candidates], var=run.var[candidates], noise=run.noise,
+                         xy=surface.points[candidates], position=run.position)
+    cost = run.cost.predict(run.position, view.xy)
+    return int(candidates[run.policy.select(view, cost, run.cost.unit_cost())])
+
+
+def _finish(surface: Surface, run: _Run, budget: int, config: LoopConfig) -> RunResult:
+    records = to_frame(run.rows)
+    if run.error is not None:
+        return RunResult(run_id=run.identity["run_id"], records=records, metrics=None, trajectories=run.trajectories, error=run.error)  # type: ignore[arg-type]
+    scored = records[records["rmse_all"].notna()]
+    column = "rmse_unsampled" if config.compat.unsampled_rmse else "rmse_all"
+    costs = np.stack(run.costs)
+    metrics = run_metrics(
+        scored[column].to_numpy(),
+        planar_steps=costs[:, 0], legacy_steps=costs[:, 1], path_m=costs[:, 2], energy_J=costs[:, 3],
+        width=surface.width, normalising_range=surface.normalising_range, i_max=budget,
+        settling=config.compat.settling,
+    )
+    return RunResult(run_id=run.identity["run_id"], records=records, metrics=metrics, trajectories=run.trajectories)  # type: ignore[arg-type]

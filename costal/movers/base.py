@@ -1,0 +1,80 @@
+"""The `Mover` seam: how the agent gets from one sample point to the next, and what it cost.
+
+A mover is bound to one surface. `move(run_id, start_xy, goal_xy)` returns a `Leg` that reports
+what the move actually cost; `move_many` lets a batch of legs (one per run of a lockstep batch)
+run in parallel where the mover can. Positions are native planar units; costs are metres,
+joules and seconds in the world frame given by the surface's `WorldScale`.
+
+Legs that fail (`ok=False`, e.g. a stuck rover) end where the agent really stopped: `end_xy`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Leg:
+    """What one move cost.
+
+    Args:
+        start_xy, goal_xy, end_xy: `(2,)` native planar points; `end_xy` is where the agent stopped.
+        planar_m: straight-line planar distance start -> end, metres.
+        path_length_m: 3-D length of the path actually travelled, metres.
+        energy_J: energy drawn for the leg (electrical estimate), joules; NaN if not measured.
+        duration_s: time the leg took, seconds.
+        ok: whether the goal was reached within tolerance.
+        reason: ``"arrived"`` or why the leg ended early (``"stuck"``, ``"tilt"``, ...).
+        trajectory: `(k, 4)` samples of `(t_s, x_m, y_m, z_m)` in the world frame.
+        energy_components: named energy terms in joules (documented by the mover).
+    """
+
+    start_xy: np.ndarray
+    goal_xy: np.ndarray
+    end_xy: np.ndarray
+    planar_m: float
+    path_length_m: float
+    energy_J: float
+    duration_s: float
+    ok: bool = True
+    reason: str = "arrived"
+    trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    energy_components: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MoveRequest:
+    """One leg to drive: run `run_id` from `start_xy` to `goal_xy` (native units)."""
+
+    run_id: int
+    start_xy: np.ndarray
+    goal_xy: np.ndarray
+
+
+@runtime_checkable
+class Mover(Protocol):
+    """Drives legs on one surface."""
+
+    name: str
+
+    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray) -> Leg: ...
+
+    def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]: ...
+
+
+class SequentialMoves(ABC):
+    """Base for movers with no parallel path: `move_many` loops over `move`."""
+
+    name: str
+
+    @abstractmethod
+    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray) -> Leg:
+        """Drive one leg (see `Mover`)."""
+
+    def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]:
+        return [self.move(r.run_id, r.start_xy, r.goal_xy) for r in requests]

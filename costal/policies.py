@@ -1,0 +1,200 @@
+"""Query policies (Section III-A): which candidate to sample next.
+
+- `MaxVariance`, ``conventional``: `argmax sigma^2(x)` over unsampled points (Eq. 3).
+- `CostWeightedVariance`, ``normalized`` and ``cost-weighted:LAMBDA``: `argmax u(x) / c(x)^lambda`,
+  `u` the predictive variance and `c` the injected cost model's predicted cost; `lambda = 1`
+  with Euclidean cost is the distance-normalised policy (Eq. 5), `lambda = 0` is conventional.
+- `ConstrainedVariance`, ``constrained:K``: `argmax sigma^2(x)` over candidates whose cost is
+  within `K` flat grid steps (Eq. 6 with `r_con = K dx` for Euclidean cost); when the horizon holds
+  no candidate, the cheapest candidate (the nearest unsampled point) is taken.
+
+A policy sees only a `CandidateView` (the learner's prediction restricted to the candidates)
+and a `(m,)` cost array; the horizon and exponent are constructor arguments. Ties break to the
+lowest candidate index, so choices are deterministic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from costal.compat import Compat
+from costal.errors import InputError
+from costal.registry import Registry
+
+_HORIZON_RTOL = 1e-9  # grid points exactly on the horizon circle belong to it
+
+
+@dataclass(frozen=True)
+class CandidateView:
+    """The learner's prediction at the `m` candidates of one run.
+
+    Args:
+        mean: `(m,)` predictive mean.
+        var: `(m,)` latent predictive variance (no noise).
+        noise: likelihood noise variance (scalar).
+        xy: `(m, 2)` candidate points, native units.
+        position: `(2,)` current position, native units.
+    """
+
+    mean: np.ndarray
+    var: np.ndarray
+    noise: float
+    xy: np.ndarray
+    position: np.ndarray
+
+
+@runtime_checkable
+class QueryPolicy(Protocol):
+    """Scores candidates; `select` returns an index into the candidates."""
+
+    spec: str
+    cost_model: str
+
+    def select(self, view: CandidateView, cost: np.ndarray, unit_cost: float) -> int: ...
+
+
+def _uncertainty(view: CandidateView, width_score: bool) -> np.ndarray:
+    if width_score:
+        # Reference scripts: width of the likelihood's 2-sigma region, noise included.
+        return 4.0 * np.sqrt(view.var + view.noise)
+    return view.var
+
+
+@dataclass(frozen=True, kw_only=True)
+class MaxVariance:
+    """Conventional uncertainty sampling (Eq. 3)."""
+
+    spec: str = "conventional"
+    cost_model: str = "euclidean"
+
+    def select(self, view: CandidateView, cost: np.ndarray, unit_cost: float) -> int:
+        return int(np.argmax(view.var))
+
+
+@dataclass(frozen=True, kw_only=True)
+class CostWeightedVariance:
+    """`argmax u / cost^exponent` (Eq. 5 at exponent 1 with Euclidean cost).
+
+    A candidate with zero predicted cost scores infinity: it is free to sample.
+    """
+
+    exponent: float = 1.0
+    width_score: bool = False
+    spec: str = "normalized"
+    cost_model: str = "euclidean"
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.exponent) or self.exponent < 0:
+            raise InputError(f"{self.spec}: the cost exponent must be a finite number >= 0, got {self.exponent}")
+
+    def select(self, view: CandidateView, cost: np.ndarray, unit_cost: float) -> int:
+        utility = _uncertainty(view, self.width_score)
+        if self.exponent == 0:
+            return int(np.argmax(utility))
+        weight = np.power(np.maximum(cost, 0.0), self.exponent)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            score = np.where(weight > 0, utility / np.where(weight > 0, weight, 1.0), np.inf)
+        return int(np.argmax(score))
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConstrainedVariance:
+    """Max variance within a horizon of `steps` flat grid steps of cost (Eq. 6).
+
+    Args:
+        steps: horizon `K` in grid steps (the paper's 1, 2, 3, 5, 7, 10).
+        sqrt_horizon: reference-script horizon `sqrt(K)` steps instead of `K`.
+    """
+
+    steps: float
+    sqrt_horizon: bool = False
+    spec: str = "constrained"
+    cost_model: str = "euclidean"
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.steps) or self.steps <= 0:
+            raise InputError(
+                f"{self.spec}: the horizon K must be a positive number of grid steps, got {self.steps}; "
+                "e.g. constrained:2"
+            )
+
+    @property
+    def radius_steps(self) -> float:
+        """Horizon radius in grid steps."""
+        return float(np.sqrt(self.steps)) if self.sqrt_horizon else float(self.steps)
+
+    def select(self, view: CandidateView, cost: np.ndarray, unit_cost: float) -> int:
+        limit = self.radius_steps * unit_cost * (1.0 + _HORIZON_RTOL)
+        inside = np.flatnonzero(cost <= limit)
+        if inside.size == 0:
+            return int(np.argmin(cost))
+        return int(inside[np.argmax(view.var[inside])])
+
+
+PolicyFactory = Callable[[str | None, Compat], QueryPolicy]
+POLICIES: Registry[QueryPolicy] = Registry("policy")
+
+
+def _no_param(name: str, param: str | None) -> None:
+    if param is not None:
+        raise InputError(f"policy {name!r} takes no parameter, got {name}:{param}")
+
+
+def _number(name: str, param: str | None, meaning: str) -> float:
+    if param is None or param == "":
+        raise InputError(f"policy {name!r} needs {meaning}, e.g. {name}:2")
+    try:
+        return float(param)
+    except ValueError:
+        raise InputError(f"policy {name}:{param}: {meaning} must be a number, got {param!r}") from None
+
+
+def _conventional(param: str | None, compat: Compat) -> QueryPolicy:
+    _no_param("conventional", param)
+    return MaxVariance()
+
+
+def _normalized(param: str | None, compat: Compat) -> QueryPolicy:
+    _no_param("normalized", param)
+    return CostWeightedVariance(exponent=1.0, width_score=compat.width_score, spec="normalized")
+
+
+def _cost_weighted(param: str | None, compat: Compat) -> QueryPolicy:
+    exponent = _number("cost-weighted", param, "a cost exponent lambda >= 0")
+    return CostWeightedVariance(exponent=exponent, width_score=compat.width_score, spec=f"cost-weighted:{param}")
+
+
+def _constrained(param: str | None, compat: Compat) -> QueryPolicy:
+    steps = _number("constrained", param, "a horizon K in grid steps")
+    return ConstrainedVariance(steps=steps, sqrt_horizon=compat.sqrt_horizon, spec=f"constrained:{param}")
+
+
+POLICIES.register("conventional", _conventional, "argmax predictive variance over unsampled points (Eq. 3)")
+POLICIES.register("normalized", _normalized, "argmax variance / distance (Eq. 5)")
+POLICIES.register("constrained", _constrained, "constrained:K: argmax variance within K grid steps (Eq. 6)")
+POLICIES.register("cost-weighted", _cost_weighted, "cost-weighted:L: argmax variance / cost^L (L=0 conventional, 1 normalized)")
+
+PAPER_POLICIES = (
+    "constrained:1",
+    "constrained:2",
+    "constrained:3",
+    "constrained:5",
+    "constrained:7",
+    "constrained:10",
+    "normalized",
+    "conventional",
+)
+
+
+def make_policy(spec: str, compat: Compat | None = None) -> QueryPolicy:
+    """Build a policy from its CLI spec, e.g. ``"constrained:2"``.
+
+    Raises:
+        InputError: unknown name (listing the options) or a bad parameter.
+    """
+    name, sep, param = spec.strip().partition(":")
+    return POLICIES.get(name).factory(param if sep else None, compat or Compat())

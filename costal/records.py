@@ -1,0 +1,92 @@
+"""Run records: one tidy row per sample of a run, and what a finished run hands on.
+
+Row schema (`COLUMNS`): identity (run id, surface, policy, trial, seed), the step and phase
+(``init`` rows are the start and the initial walk, ``al`` rows the active-learning picks), the
+chosen goal and the grid point actually sampled, the observed value, the model after refitting
+with this sample (RMSE over all points against truth, RMSE over unsampled points against the
+observed field, mean latent variance, fit time), the leg that brought the agent here, and
+cumulative costs. Model columns are NaN on init rows before the first fit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from costal.metrics import RunMetrics
+
+COLUMNS: dict[str, str] = {
+    "run_id": "string",
+    "surface": "string",
+    "policy": "string",
+    "trial": "int64",
+    "seed": "int64",
+    "step": "int64",
+    "phase": "string",
+    "iteration": "int64",
+    "goal_index": "int64",
+    "index": "int64",
+    "new_sample": "bool",
+    "x1": "float64",
+    "x2": "float64",
+    "y_obs": "float64",
+    "n_train": "int64",
+    "rmse_all": "float64",
+    "rmse_unsampled": "float64",
+    "mean_var": "float64",
+    "noise_var": "float64",
+    "fit_s": "float64",
+    "leg_planar": "float64",
+    "leg_legacy": "float64",
+    "leg_planar_m": "float64",
+    "leg_path_m": "float64",
+    "leg_energy_J": "float64",
+    "leg_duration_s": "float64",
+    "leg_ok": "bool",
+    "leg_reason": "string",
+    "cum_planar": "float64",
+    "cum_path_m": "float64",
+    "cum_energy_J": "float64",
+    "cum_duration_s": "float64",
+}
+
+
+CUMULATIVE: dict[str, str] = {
+    "cum_planar": "leg_planar",
+    "cum_path_m": "leg_path_m",
+    "cum_energy_J": "leg_energy_J",
+    "cum_duration_s": "leg_duration_s",
+}
+
+
+def to_frame(rows: list[dict[str, object]]) -> pd.DataFrame:
+    """Rows (without the ``cum_*`` columns) -> a DataFrame in `COLUMNS` order and dtypes."""
+    frame = pd.DataFrame(rows, columns=[c for c in COLUMNS if c not in CUMULATIVE])
+    for cumulative, leg in CUMULATIVE.items():
+        frame[cumulative] = frame[leg].astype("float64").cumsum()
+    return frame[list(COLUMNS)].astype(COLUMNS)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RunResult:
+    """A finished (or failed) run.
+
+    Args:
+        run_id: stable identity, ``surface/policy/trial``.
+        records: the tidy per-sample table (`COLUMNS`).
+        metrics: Section IV metrics, None when the run failed.
+        trajectories: one `(k, 4)` `(t, x, y, z)` world-frame array per leg, in row order.
+        error: why the run failed, if it did.
+    """
+
+    run_id: str
+    records: pd.DataFrame
+    metrics: RunMetrics | None
+    trajectories: list[np.ndarray] = field(default_factory=list)
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None

@@ -1,0 +1,198 @@
+"""The paper's Lunar Crater environment, and surfaces from any pair of GeoTIFFs.
+
+Target: the LRO LAMP off/on-band ratio (the paper's "hydroxyl content"). Traversal: a DEM.
+Window (Section III-D, Table II): take the valid target pixels, find the pixel nearest their
+centroid, keep the pixels within +-3 km of it. On the Shoemaker tile that is 25 x 25 = 625
+points at 0.25 km spacing, target range 0.504 (the paper normalises by 0.50), budget 156.
+
+Planar coordinates are kilometres relative to the window's centre pixel; elevation is metres.
+The DEM may be on a finer grid of the same projection (the paper's LOLA 5 m DEM): it is sampled
+by a smooth bicubic spline fitted over the window plus a margin.
+
+Data paths come from the `lamp=` / `dem=` options, else from the directory named by the
+`COSTAL_LUNAR_DIR` environment variable. Files are never shipped with the package.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import RectBivariateSpline
+
+from costal.errors import DataError, InputError
+from costal.geotiff import Raster, read_raster
+from costal.surfaces.base import Surface
+from rover_sim.scale import WorldScale
+
+LUNAR_DIR_ENV = "COSTAL_LUNAR_DIR"
+LAMP_FILE = "Shoemaker_250mLAMP-OnOffRatio.tif"
+LOLA_DEM_FILE = "Shoemaker_5mDEM.tif"
+STANDIN_DEM_FILE = "Shoemaker_250m_KaguyaLALT_standin_DEM.tif"
+DATA_SOURCE = (
+    "The LAMP ratio raster is published with the paper's code (github.com/xfyna/Action_Cost_AL); "
+    "the LOLA polar DEM is on NASA's PDS Geosciences node. Pass lamp=PATH / dem=PATH "
+    f"(CLI: --lamp/--dem) or set {LUNAR_DIR_ENV} to a directory holding {LAMP_FILE} and a DEM."
+)
+_M_PER_KM = 1000.0
+_DEM_MARGIN_KM = 1.0  # spline support beyond the window so the rover may overshoot its edge
+_DEM_MIN_PIXEL_M = 25.0  # decimate finer DEMs: the rover needs ~1 m cells only after scaling
+# A 6 km window drawn at 10 m per km keeps legs short enough to simulate (a 60 m field for a
+# 1 m rover); vertical metres are scaled by the same factor so slopes stay true.
+LUNAR_SCALE = WorldScale(horizontal_m=10.0, vertical_m=0.01)
+
+
+def build_lunar(
+    *,
+    lamp: str | Path | None = None,
+    dem: str | Path | None = None,
+    half_width_km: float = 3.0,
+    noise_variance: float = 0.02,
+    noise_kind: str = "uniform",
+    world_scale: WorldScale | None = None,
+) -> Surface:
+    """The paper's 6 km Shoemaker window (see module docstring)."""
+    lamp_path, dem_path = _resolve_paths(lamp, dem)
+    dem_label = "LOLA" if dem_path.name == LOLA_DEM_FILE else f"DEM {dem_path.name}"
+    if dem_path.name == STANDIN_DEM_FILE:
+        dem_label = "Kaguya-derived stand-in DEM"
+    return surface_from_geotiffs(
+        "lunar",
+        target=lamp_path,
+        dem=dem_path,
+        half_width_km=half_width_km,
+        normalising_range=0.50,
+        noise_variance=noise_variance,
+        noise_kind=noise_kind,
+        world_scale=world_scale or LUNAR_SCALE,
+        description=f"Shoemaker crater LAMP ratio, 6 km window, 25 x 25 ({dem_label})",
+    )
+
+
+def surface_from_geotiffs(
+    name: str,
+    *,
+    target: str | Path,
+    dem: str | Path,
+    half_width_km: float = 3.0,
+    centre_xy_m: tuple[float, float] | None = None,
+    normalising_range: float | None = None,
+    noise_variance: float = 0.02,
+    noise_kind: str = "uniform",
+    world_scale: WorldScale | None = None,
+    description: str = "",
+) -> Surface:
+    """A surface from a target raster and a DEM raster in the same projected frame (metres).
+
+    Args:
+        name: surface name.
+        target: GeoTIFF of the target field (nodata honoured).
+        dem: GeoTIFF of elevation in metres (float), or LOLA int16 half-metres.
+        half_width_km: the window keeps target pixels within this distance of its centre.
+        centre_xy_m: projected window centre; default: the valid pixel nearest the centroid.
+        normalising_range: NRMSE range; default: the window's target range.
+        noise_variance, noise_kind, world_scale, description: see `Surface`.
+
+    Raises:
+        DataError: unreadable files, nodata inside the window, or a DEM that does not cover it.
+    """
+    target_raster = read_raster(target, what=f"{name} target raster", source_hint=DATA_SOURCE)
+    dem_raster = read_raster(dem, what=f"{name} DEM", source_hint=DATA_SOURCE)
+    if half_width_km <= 0:
+        raise InputError(f"half_width_km must be positive, got {half_width_km}")
+    row0, col0 = _centre_pixel(target_raster, centre_xy_m)
+    half_x = int(round(half_width_km * _M_PER_KM / target_raster.pixel_x))
+    half_y = int(round(half_width_km * _M_PER_KM / target_raster.pixel_y))
+    rows = slice(row0 - half_y, row0 + half_y + 1)
+    cols = slice(col0 - half_x, col0 + half_x + 1)
+    if rows.start < 0 or cols.start < 0 or rows.stop > target_raster.shape[0] or cols.stop > target_raster.shape[1]:
+        raise DataError(f"{name}: a +-{half_width_km} km window around pixel ({row0}, {col0}) leaves the raster")
+    window = target_raster.values[rows, cols]
+    if np.isnan(window).any():
+        raise DataError(
+            f"{name}: the window holds {int(np.isnan(window).sum())} nodata target pixels; "
+            "choose another centre (centre_xy_m) or a smaller half_width_km"
+        )
+    xs, ys = target_raster.centres()
+    centre = np.array([xs[col0], ys[row0]])
+    gx, gy = np.meshgrid(xs[cols], ys[rows])  # row 0 is the northern edge
+    # Row-major with x1 fastest and x2 increasing: flip rows so x2 grows with the row index.
+    world = np.column_stack([gx[::-1].ravel(), gy[::-1].ravel()])
+    truth = window[::-1].ravel()
+    points_km = (world - centre) / _M_PER_KM
+    elevation = _dem_spline(name, dem_raster, centre, half_width_km + _DEM_MARGIN_KM)
+    value_range = float(truth.max() - truth.min())
+    return Surface(
+        name=name,
+        points=points_km,
+        truth=truth,
+        shape=window.shape,  # type: ignore[arg-type]
+        dx=target_raster.pixel_x / _M_PER_KM,
+        elevation=elevation,
+        normalising_range=normalising_range if normalising_range is not None else value_range,
+        noise_variance=noise_variance,
+        noise_kind=noise_kind,
+        world_scale=world_scale or LUNAR_SCALE,
+        units={"planar": "km", "target": "ratio", "elevation": "m"},
+        description=description or f"{Path(target).name} over {Path(dem).name}",
+    )
+
+
+def _resolve_paths(lamp: str | Path | None, dem: str | Path | None) -> tuple[Path, Path]:
+    folder = os.environ.get(LUNAR_DIR_ENV)
+    base = Path(folder).expanduser() if folder else None
+    if lamp is None:
+        if base is None:
+            raise DataError(f"the lunar surface needs the LAMP raster {LAMP_FILE}. {DATA_SOURCE}")
+        lamp = base / LAMP_FILE
+    if dem is None:
+        if base is None:
+            raise DataError(f"the lunar surface needs a DEM ({LOLA_DEM_FILE} or {STANDIN_DEM_FILE}). {DATA_SOURCE}")
+        lola = base / LOLA_DEM_FILE
+        dem = lola if lola.is_file() else base / STANDIN_DEM_FILE
+    return Path(lamp), Path(dem)
+
+
+def _centre_pixel(raster: Raster, centre_xy_m: tuple[float, float] | None) -> tuple[int, int]:
+    xs, ys = raster.centres()
+    gx, gy = np.meshgrid(xs, ys)
+    valid = np.isfinite(raster.values)
+    if centre_xy_m is None:
+        cx, cy = gx[valid].mean(), gy[valid].mean()
+    else:
+        cx, cy = centre_xy_m
+    d2 = np.where(valid, (gx - cx) ** 2 + (gy - cy) ** 2, np.inf)
+    row, col = np.unravel_index(int(np.argmin(d2)), d2.shape)
+    return int(row), int(col)
+
+
+def _dem_spline(name: str, dem: Raster, centre: np.ndarray, half_km: float):
+    half_m = half_km * _M_PER_KM
+    xs, ys = dem.centres()
+    stride = max(1, int(_DEM_MIN_PIXEL_M // dem.pixel_x))
+    keep_x = np.nonzero(np.abs(xs - centre[0]) <= half_m + dem.pixel_x)[0][::stride]
+    keep_y = np.nonzero(np.abs(ys - centre[1]) <= half_m + dem.pixel_y)[0][::stride]
+    covers = (
+        keep_x.size >= 4 and keep_y.size >= 4
+        and xs[keep_x].min() <= centre[0] - half_m + dem.pixel_x * stride
+        and xs[keep_x].max() >= centre[0] + half_m - dem.pixel_x * stride
+        and ys[keep_y].min() <= centre[1] - half_m + dem.pixel_y * stride
+        and ys[keep_y].max() >= centre[1] + half_m - dem.pixel_y * stride
+    )
+    if not covers:
+        raise DataError(
+            f"{name}: the DEM {dem.path.name} does not cover the target window (+-{half_km:g} km "
+            f"around x={centre[0]:.0f} m, y={centre[1]:.0f} m); both rasters must share one projected frame"
+        )
+    block = dem.values[np.ix_(keep_y, keep_x)]
+    if np.isnan(block).any():
+        raise DataError(f"{name}: the DEM {dem.path.name} has {int(np.isnan(block).sum())} nodata pixels under the window")
+    # RectBivariateSpline wants increasing axes: y falls with row, so flip it.
+    spline = RectBivariateSpline(ys[keep_y][::-1] - centre[1], xs[keep_x] - centre[0], block[::-1], kx=3, ky=3)
+
+    def elevation(xy_km: np.ndarray) -> np.ndarray:
+        xy_m = np.asarray(xy_km, dtype=float) * _M_PER_KM
+        return spline.ev(xy_m[:, 1], xy_m[:, 0])
+
+    return elevation

@@ -1,0 +1,23 @@
+"""Shared test fixtures: where the lunar data lives, and a clean surface cache."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+LUNAR_DIR = (REPO / ".." / "shared" / "data" / "lunar").resolve()
+
+
+@pytest.fixture(scope="session")
+def lunar_dir() -> Path:
+    if not (LUNAR_DIR / "Shoemaker_250mLAMP-OnOffRatio.tif").is_file():
+        pytest.skip(f"lunar rasters not found in {LUNAR_DIR} (they sit beside the repository in shared/data/lunar)")
+    return LUNAR_DIR
+
+
+@pytest.fixture(autouse=True)
+def _lunar_env(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every test sees the shared lunar rasters through the documented environment variable."""
+    monkeypatch.setenv("COSTAL_LUNAR_DIR", str(LUNAR_DIR))

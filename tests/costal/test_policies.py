@@ -1,0 +1,106 @@
+"""Policies against hand-set means and variances (a stub learner)."""
+
+import numpy as np
+import pytest
+
+from costal.compat import Compat
+from costal.errors import InputError
+from costal.policies import (
+    POLICIES,
+    CandidateView,
+    ConstrainedVariance,
+    CostWeightedVariance,
+    make_policy,
+)
+
+DX = 0.25
+
+
+def view(var, xy, position=(0.0, 0.0), noise=0.01):
+    var = np.asarray(var, dtype=float)
+    return CandidateView(mean=np.zeros_like(var), var=var, noise=noise, xy=np.asarray(xy, dtype=float),
+                         position=np.asarray(position, dtype=float))
+
+
+XY = np.array([[DX, 0.0], [2 * DX, 0.0], [0.0, 3 * DX], [5 * DX, 5 * DX]])
+DIST = np.linalg.norm(XY, axis=1)
+
+
+def test_conventional_takes_the_global_max():
+    v = view([0.1, 0.2, 0.3, 0.9], XY)
+    assert make_policy("conventional").select(v, DIST, DX) == 3
+
+
+def test_normalized_divides_variance_by_distance():
+    var = np.array([0.1, 0.3, 0.3, 0.9])
+    v = view(var, XY)
+    expected = int(np.argmax(var / DIST))
+    assert make_policy("normalized").select(v, DIST, DX) == expected == 1
+
+
+def test_normalized_width_score_uses_std_with_noise():
+    var = np.array([0.04, 0.05, 0.05, 1.0])
+    v = view(var, XY, noise=0.001)
+    width = 4 * np.sqrt(var + 0.001)
+    policy = make_policy("normalized", Compat(width_score=True))
+    assert policy.select(v, DIST, DX) == int(np.argmax(width / DIST))
+    # the two scores disagree on this case, which is why the option exists
+    assert int(np.argmax(width / DIST)) != int(np.argmax(var / DIST))
+
+
+def test_zero_cost_candidate_is_free():
+    v = view([0.1, 0.2], XY[:2])
+    assert CostWeightedVariance().select(v, np.array([0.0, 1.0]), DX) == 0
+
+
+@pytest.mark.parametrize("k, expected", [(1, 0), (2, 1), (3, 2), (10, 3)])
+def test_constrained_picks_max_within_k_dx(k, expected):
+    v = view([0.1, 0.2, 0.3, 0.9], XY)
+    assert make_policy(f"constrained:{k}").select(v, DIST, DX) == expected
+
+
+def test_constrained_falls_back_to_nearest_when_horizon_empty():
+    far = XY[2:]
+    v = view([0.5, 0.1], far)
+    assert make_policy("constrained:1").select(v, np.linalg.norm(far, axis=1), DX) == 0
+
+
+def test_sqrt_horizon_compat_radius():
+    policy = make_policy("constrained:3", Compat(sqrt_horizon=True))
+    assert isinstance(policy, ConstrainedVariance)
+    assert policy.radius_steps == pytest.approx(np.sqrt(3))
+    v = view([0.1, 0.2, 0.3, 0.9], XY)
+    assert policy.select(v, DIST, DX) == 0  # 2 dx is outside sqrt(3) dx
+
+
+def test_cost_weighted_spans_conventional_to_normalized():
+    var = np.array([0.1, 0.3, 0.3, 0.9])
+    v = view(var, XY)
+    assert make_policy("cost-weighted:0").select(v, DIST, DX) == make_policy("conventional").select(v, DIST, DX)
+    assert make_policy("cost-weighted:1").select(v, DIST, DX) == make_policy("normalized").select(v, DIST, DX)
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("constrained:0", "positive number of grid steps"),
+    ("constrained:-2", "positive number of grid steps"),
+    ("constrained:abc", "must be a number"),
+    ("constrained", "needs a horizon"),
+    ("conventional:3", "takes no parameter"),
+    ("cost-weighted:-1", "finite number >= 0"),
+    ("greedy", "unknown policy 'greedy'; choose one of: constrained, conventional"),
+])
+def test_bad_specs_say_how_to_fix(spec, message):
+    with pytest.raises(InputError, match=message):
+        make_policy(spec)
+
+
+@pytest.mark.parametrize("name", POLICIES.names())
+def test_every_registered_policy_selects_a_valid_index(name):
+    spec = name if name in ("conventional", "normalized") else f"{name}:2"
+    policy = make_policy(spec)
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(-1, 1, (30, 2))
+    v = view(rng.uniform(0, 1, 30), xy)
+    index = policy.select(v, np.linalg.norm(xy, axis=1), 0.1)
+    assert 0 <= index < 30
+    assert policy.spec == spec
