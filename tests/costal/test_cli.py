@@ -1,0 +1,60 @@
+"""The command line: listings, a short run, and one-line errors for bad input."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from costal.cli import main
+
+
+def test_surfaces_and_policies_listings(capsys, lunar_dir):
+    assert main(["surfaces"]) == 0
+    out = capsys.readouterr().out
+    assert "townsend" in out and "range=5.593" in out and "625 points" in out
+    assert main(["policies"]) == 0
+    assert "constrained:10" in capsys.readouterr().out
+
+
+def test_short_run_writes_records_and_metrics(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["run", "--surface", "parabola", "--policy", "constrained:2", "--policy", "normalized",
+                 "--trials", "2", "--budget", "3", "--out", str(out), "--fit", "fast"])
+    assert code == 0
+    records = pd.read_parquet(out / "records.parquet")
+    assert len(records) == 4 * (11 + 3)
+    assert set(records["policy"]) == {"constrained:2", "normalized"}
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert len(metrics) == 4 and all(m["metrics"]["d_c"] > 0 for m in metrics)
+    config = json.loads((out / "config.json").read_text())
+    assert config["budget"] == 3 and "torch" in config["versions"]
+    assert "normalized" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--surface", "mars"], "unknown surface 'mars'; choose one of: lunar, parabola, townsend"),
+    (["--policy", "greedy"], "unknown policy 'greedy'"),
+    (["--policy", "constrained:0"], "horizon K must be a positive number"),
+    (["--policy", "constrained:-1"], "horizon K must be a positive number"),
+    (["--policy", "constrained:x"], "must be a number"),
+    (["--budget", "1000"], "budget 1000 is larger than the 430 grid points left"),
+    (["--budget", "0"], "--budget must be a positive number"),
+    (["--fit", "slow"], "unknown fitting preset 'slow'; choose one of: fast, paper"),
+    (["--mover", "boat"], "unknown mover 'boat'"),
+    (["--compat", "sqrt"], "unknown compatibility option 'sqrt'"),
+    (["--trials", "0"], "--trials must be >= 1"),
+])
+def test_bad_input_is_one_line_without_traceback(tmp_path, capsys, argv, message):
+    code = main(["run", "--surface", "parabola", "--out", str(tmp_path / "x"), *argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert message in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_malformed_geotiff_is_one_line(tmp_path, capsys, lunar_dir):
+    junk = tmp_path / "lamp.tif"
+    junk.write_bytes(b"\x00" * 64)
+    code = main(["run", "--surface", "lunar", "--lamp", str(junk), "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == 2 and "is not a readable GeoTIFF" in err and "Traceback" not in err
