@@ -8,6 +8,11 @@
   within `K` flat grid steps (Eq. 6 with `r_con = K dx` for Euclidean cost); when the horizon holds
   no candidate, the cheapest candidate (the nearest unsampled point) is taken.
 
+Energy-aware variants use an energy cost model (`costal.costs`): ``energy-normalized`` is
+`argmax sigma^2 / E(x)`, ``energy-constrained:B`` keeps candidates whose predicted energy is within
+`B` times the energy of one flat grid step. Any policy takes a cost model with ``@NAME``, e.g.
+``cost-weighted:0.5@terrain`` or ``energy-normalized@learned`` (default ``learned``).
+
 A policy sees only a `CandidateView` (the learner's prediction restricted to the candidates)
 and a `(m,)` cost array; the horizon and exponent are constructor arguments. Ties break to the
 lowest candidate index, so choices are deterministic.
@@ -16,7 +21,7 @@ lowest candidate index, so choices are deterministic.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -26,6 +31,7 @@ from costal.errors import InputError
 from costal.registry import Registry
 
 _HORIZON_RTOL = 1e-9  # grid points exactly on the horizon circle belong to it
+DEFAULT_ENERGY_COST = "learned"
 
 
 @dataclass(frozen=True)
@@ -173,10 +179,26 @@ def _constrained(param: str | None, compat: Compat) -> QueryPolicy:
     return ConstrainedVariance(steps=steps, sqrt_horizon=compat.sqrt_horizon, spec=f"constrained:{param}")
 
 
+def _energy_normalized(param: str | None, compat: Compat) -> QueryPolicy:
+    _no_param("energy-normalized", param)
+    return CostWeightedVariance(exponent=1.0, width_score=compat.width_score, spec="energy-normalized",
+                                cost_model=DEFAULT_ENERGY_COST)
+
+
+def _energy_constrained(param: str | None, compat: Compat) -> QueryPolicy:
+    steps = _number("energy-constrained", param, "an energy budget B in flat grid steps")
+    return ConstrainedVariance(steps=steps, spec=f"energy-constrained:{param}", cost_model=DEFAULT_ENERGY_COST)
+
+
 POLICIES.register("conventional", _conventional, "argmax predictive variance over unsampled points (Eq. 3)")
 POLICIES.register("normalized", _normalized, "argmax variance / distance (Eq. 5)")
-POLICIES.register("constrained", _constrained, "constrained:K: argmax variance within K grid steps (Eq. 6)")
-POLICIES.register("cost-weighted", _cost_weighted, "cost-weighted:L: argmax variance / cost^L (L=0 conventional, 1 normalized)")
+POLICIES.register("constrained", _constrained, "constrained:K: argmax variance within K grid steps (Eq. 6)", "constrained:2")
+POLICIES.register("cost-weighted", _cost_weighted, "cost-weighted:L: argmax variance / cost^L (L=0 conventional, 1 normalized)",
+                  "cost-weighted:0.5")
+POLICIES.register("energy-normalized", _energy_normalized, "argmax variance / predicted energy (default cost model: learned)")
+POLICIES.register("energy-constrained", _energy_constrained,
+                  "energy-constrained:B: argmax variance within B flat-grid-step energies (default: learned)",
+                  "energy-constrained:3")
 
 PAPER_POLICIES = (
     "constrained:1",
@@ -191,10 +213,17 @@ PAPER_POLICIES = (
 
 
 def make_policy(spec: str, compat: Compat | None = None) -> QueryPolicy:
-    """Build a policy from its CLI spec, e.g. ``"constrained:2"``.
+    """Build a policy from its CLI spec, e.g. ``"constrained:2"`` or ``"normalized@terrain"``.
 
     Raises:
-        InputError: unknown name (listing the options) or a bad parameter.
+        InputError: unknown policy or cost model name (listing the options) or a bad parameter.
     """
-    name, sep, param = spec.strip().partition(":")
-    return POLICIES.get(name).factory(param if sep else None, compat or Compat())
+    from costal.costs import COST_MODELS
+
+    body, at, cost = spec.strip().partition("@")
+    name, sep, param = body.partition(":")
+    policy = POLICIES.get(name).factory(param if sep else None, compat or Compat())
+    if at:
+        COST_MODELS.get(cost)
+        policy = replace(policy, cost_model=cost, spec=f"{policy.spec}@{cost}")  # type: ignore[type-var]
+    return policy

@@ -22,6 +22,7 @@ class Entry(Generic[T]):
     name: str
     factory: Callable[..., T]
     summary: str
+    example: str = ""
 
 
 class Registry(Generic[T]):
@@ -31,8 +32,8 @@ class Registry(Generic[T]):
         self.kind = kind
         self._entries: dict[str, Entry[T]] = {}
 
-    def register(self, name: str, factory: Callable[..., T], summary: str) -> None:
-        """Add `factory` under `name`.
+    def register(self, name: str, factory: Callable[..., T], summary: str, example: str = "") -> None:
+        """Add `factory` under `name` (`example`: a valid spec using it, default `name`).
 
         Raises:
             InputError: if `name` is empty or already registered.
@@ -44,7 +45,7 @@ class Registry(Generic[T]):
                 f"{self.kind} {name!r} is already registered; choose another name "
                 f"(registered: {', '.join(self.names())})"
             )
-        self._entries[name] = Entry(name=name, factory=factory, summary=summary)
+        self._entries[name] = Entry(name=name, factory=factory, summary=summary, example=example or name)
 
     def unregister(self, name: str) -> None:
         """Remove `name` (used by tests and by users replacing an entry)."""

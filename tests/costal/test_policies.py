@@ -96,7 +96,7 @@ def test_bad_specs_say_how_to_fix(spec, message):
 
 @pytest.mark.parametrize("name", POLICIES.names())
 def test_every_registered_policy_selects_a_valid_index(name):
-    spec = name if name in ("conventional", "normalized") else f"{name}:2"
+    spec = POLICIES.get(name).example
     policy = make_policy(spec)
     rng = np.random.default_rng(0)
     xy = rng.uniform(-1, 1, (30, 2))

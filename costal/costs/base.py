@@ -11,14 +11,11 @@ steps whatever the cost's unit.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from costal.movers.base import Leg
-from costal.registry import Registry
-from costal.surfaces.base import Surface
 
 
 @runtime_checkable
@@ -39,32 +36,3 @@ class CostModel(Protocol):
     def unit_cost(self) -> float:
         """Cost of one flat grid step (`dx`), in this model's unit."""
         ...
-
-
-class EuclideanCost:
-    """Planar straight-line distance in native units (the paper's action cost)."""
-
-    name = "euclidean"
-    unit = "native planar units"
-
-    def __init__(self, surface: Surface) -> None:
-        self.dx = surface.dx
-
-    def predict(self, start_xy: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(np.asarray(candidates, dtype=float) - np.asarray(start_xy, dtype=float), axis=1)
-
-    def update(self, leg: Leg) -> None:
-        """Distance needs no learning."""
-
-    def unit_cost(self) -> float:
-        return self.dx
-
-
-CostFactory = Callable[..., CostModel]
-COST_MODELS: Registry[CostModel] = Registry("cost model")
-COST_MODELS.register("euclidean", EuclideanCost, "planar straight-line distance (the paper)")
-
-
-def make_cost_model(name: str, surface: Surface, **options: Any) -> CostModel:
-    """A fresh cost model `name` for one run on `surface`."""
-    return COST_MODELS.get(name).factory(surface, **options)

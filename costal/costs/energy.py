@@ -1,0 +1,151 @@
+"""Energy cost models: a physics estimate over the known terrain, and one learned from legs.
+
+`TerrainEnergyCost` predicts the battery energy of a move with the rover's own constants
+(`rover_sim.params.RoverParams`): wheel work against rolling resistance and gravity, segment by
+segment with no regeneration (`RouteProfile.positive_work_J`), divided by the drivetrain
+efficiency; copper losses `4 I^2 R t` at the cruise speed for the average tractive force; a
+skid-steer turning term `m g (mu b / 2 + C_rr w / 2) |dpsi| / eta` (lateral scrubbing of wheels
+half a wheelbase `b` from the turning centre, plus rolling over half the track `w`); and idle
+power over the duration.
+
+`LearnedEnergyCost` regresses measured leg energy on the route features `(1, path, ascent,
+descent, turn)` with non-negative least squares, refit after every measured leg of its run. Until
+it has `min_legs` legs with measured energy it predicts with the terrain model. Its calibration
+error is prequential: each leg is predicted before it is learned from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import nnls
+
+from costal.costs.features import SAMPLES_PER_MOVE, RouteProfile, final_heading, straight_profiles
+from costal.errors import InputError
+from costal.movers.base import Leg
+from costal.surfaces.base import Surface
+from rover_sim.params import GRAVITY_MPS2, RoverParams
+
+_CRUISE_FRACTION = 0.8  # cruise speed as a fraction of the rover's top speed
+_SCRUB_FRICTION = 0.6  # lateral friction while skidding, dimensionless (below the static 1.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnergyConstants:
+    """The constants of the terrain energy estimate, all SI."""
+
+    mass_kg: float
+    gravity: float
+    rolling_resistance: float
+    drivetrain_efficiency: float
+    cruise_mps: float
+    wheel_radius_m: float
+    gear_ratio: float
+    torque_constant_NmpA: float
+    winding_resistance_ohm: float
+    wheelbase_m: float
+    track_m: float
+    idle_power_W: float
+    scrub_friction: float = _SCRUB_FRICTION
+
+    @classmethod
+    def from_rover(cls, params: RoverParams | None = None) -> "EnergyConstants":
+        p = params or RoverParams()
+        return cls(
+            mass_kg=p.total_mass_kg, gravity=GRAVITY_MPS2, rolling_resistance=p.rolling_resistance,
+            drivetrain_efficiency=p.drivetrain_efficiency, cruise_mps=_CRUISE_FRACTION * p.max_speed_mps,
+            wheel_radius_m=p.wheel_radius_m, gear_ratio=p.gear_ratio, torque_constant_NmpA=p.torque_constant_NmpA,
+            winding_resistance_ohm=p.winding_resistance_ohm, wheelbase_m=p.wheelbase_m, track_m=p.track_m,
+            idle_power_W=p.idle_power_W,
+        )
+
+
+class TerrainEnergyCost:
+    """Physics estimate of a move's electrical energy, joules (see module docstring)."""
+
+    name = "terrain"
+    unit = "J"
+
+    def __init__(self, surface: Surface, params: RoverParams | None = None) -> None:
+        self.surface = surface
+        self.k = EnergyConstants.from_rover(params)
+        self.heading: float | None = None
+
+    def predict(self, start_xy: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+        return self.estimate(straight_profiles(self.surface, start_xy, candidates, self.heading))
+
+    def estimate(self, profile: RouteProfile) -> np.ndarray:
+        """`(m,)` electrical energy of the moves described by `profile`, joules."""
+        k = self.k
+        force = profile.tractive_force_N(k.mass_kg, k.gravity, k.rolling_resistance)
+        work = np.sum(np.maximum(force, 0.0) * profile.segment_m, axis=1)
+        duration = profile.path_m / k.cruise_mps
+        # Motor current per wheel from the wheel torque; braking downhill also heats the windings.
+        current = np.abs(force) * k.wheel_radius_m / 4.0 / (k.gear_ratio * k.drivetrain_efficiency * k.torque_constant_NmpA)
+        copper = np.sum(4.0 * current**2 * k.winding_resistance_ohm * profile.segment_m / k.cruise_mps, axis=1)
+        turn = k.mass_kg * k.gravity * (k.scrub_friction * k.wheelbase_m / 2 + k.rolling_resistance * k.track_m / 2)
+        return work / k.drivetrain_efficiency + copper + turn * profile.turn_rad / k.drivetrain_efficiency + k.idle_power_W * duration
+
+    def update(self, leg: Leg) -> None:
+        heading = final_heading(np.asarray(leg.trajectory))
+        if heading is not None:
+            self.heading = heading
+
+    def unit_cost(self) -> float:
+        """Energy of one grid step straight ahead on flat ground."""
+        length = self.surface.dx * self.surface.world_scale.horizontal_m
+        ds = np.full((1, SAMPLES_PER_MOVE), length / SAMPLES_PER_MOVE)
+        return float(self.estimate(RouteProfile(ds=ds, dz=np.zeros_like(ds), turn_rad=np.zeros(1)))[0])
+
+
+class LearnedEnergyCost:
+    """Energy regressed on route features from this run's measured legs (module docstring)."""
+
+    name = "learned"
+    unit = "J"
+
+    def __init__(self, surface: Surface, params: RoverParams | None = None, min_legs: int = 6) -> None:
+        if min_legs < 2:
+            raise InputError(f"learned cost: min_legs must be >= 2, got {min_legs}")
+        self.fallback = TerrainEnergyCost(surface, params)
+        self.surface = surface
+        self.min_legs = min_legs
+        self.X: list[np.ndarray] = []
+        self.y: list[float] = []
+        self.weights: np.ndarray | None = None
+        self.relative_errors: list[float] = []
+
+    @property
+    def fitted(self) -> bool:
+        return self.weights is not None
+
+    def _design(self, features: np.ndarray) -> np.ndarray:
+        return np.column_stack([np.ones(len(features)), features])
+
+    def predict(self, start_xy: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+        if self.weights is None:
+            return self.fallback.predict(start_xy, candidates)
+        profile = straight_profiles(self.surface, start_xy, candidates, self.fallback.heading)
+        return self._design(profile.features()) @ self.weights
+
+    def update(self, leg: Leg) -> None:
+        start = np.asarray(leg.start_xy, dtype=float)
+        end = np.asarray(leg.end_xy, dtype=float)
+        profile = straight_profiles(self.surface, start, end[None, :], self.fallback.heading)
+        if np.isfinite(leg.energy_J) and profile.path_m[0] > 0:
+            predicted = float(self.predict(start, end[None, :])[0])
+            if leg.energy_J > 0:
+                self.relative_errors.append(abs(predicted - leg.energy_J) / leg.energy_J)
+            self.X.append(profile.features()[0])
+            self.y.append(float(leg.energy_J))
+            if len(self.y) >= self.min_legs:
+                self.weights, _ = nnls(self._design(np.array(self.X)), np.array(self.y))
+        self.fallback.update(leg)
+
+    def calibration_error(self) -> float:
+        """Median prequential relative error of this model's predictions so far (NaN if none)."""
+        return float(np.median(self.relative_errors)) if self.relative_errors else float("nan")
+
+    def unit_cost(self) -> float:
+        return self.fallback.unit_cost()
