@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from costal.compat import Compat
-from costal.costs import CostModel, make_cost_model
+from costal.costs import CostModel, RoutePlanning, make_cost_model
 from costal.errors import FitError, InputError
 from costal.initialisation import WalkConfig, initial_walk
 from costal.metrics import run_metrics
@@ -185,7 +185,7 @@ def run_lockstep(
             moving = [r for r in active if r.error is None]
             goals = [_pick(surface, r) for r in moving]
             moving, goals = [r for r, g in zip(moving, goals) if g is not None], [g for g in goals if g is not None]
-            requests = [MoveRequest(r.k, r.position, surface.points[g]) for r, g in zip(moving, goals)]
+            requests = [_request(surface, r, g) for r, g in zip(moving, goals)]
             for run, goal, leg in zip(moving, goals, mover.move_many(requests)):
                 run.take(surface, leg, goal, "al", iteration + 1)
         if progress is not None:
@@ -255,6 +255,12 @@ def _pick(surface: Surface, run: _Run) -> int | None:
                          xy=surface.points[candidates], position=run.position)
     cost = run.cost.predict(run.position, view.xy)
     return int(candidates[run.policy.select(view, cost, run.cost.unit_cost())])
+
+
+def _request(surface: Surface, run: _Run, goal: int) -> MoveRequest:
+    goal_xy = surface.points[goal]
+    waypoints = run.cost.plan(run.position, goal_xy) if isinstance(run.cost, RoutePlanning) else None
+    return MoveRequest(run.k, run.position, goal_xy, waypoints)
 
 
 def _finish(surface: Surface, run: _Run, budget: int, config: LoopConfig) -> RunResult:

@@ -36,3 +36,12 @@ class CostModel(Protocol):
     def unit_cost(self) -> float:
         """Cost of one flat grid step (`dx`), in this model's unit."""
         ...
+
+
+@runtime_checkable
+class RoutePlanning(Protocol):
+    """A cost model that also plans the route it priced; the mover drives its waypoints."""
+
+    def plan(self, start_xy: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
+        """`(k, 2)` native waypoints from (excluding) the start to the goal (last)."""
+        ...

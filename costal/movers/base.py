@@ -49,11 +49,16 @@ class Leg:
 
 @dataclass(frozen=True)
 class MoveRequest:
-    """One leg to drive: run `run_id` from `start_xy` to `goal_xy` (native units)."""
+    """One leg to drive: run `run_id` from `start_xy` to `goal_xy` (native units).
+
+    `waypoints`, when given, is a planned `(k, 2)` route whose last point is the goal; the mover
+    follows it instead of the straight line.
+    """
 
     run_id: int
     start_xy: np.ndarray
     goal_xy: np.ndarray
+    waypoints: np.ndarray | None = None
 
 
 @runtime_checkable
@@ -62,7 +67,7 @@ class Mover(Protocol):
 
     name: str
 
-    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray) -> Leg: ...
+    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg: ...
 
     def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]: ...
 
@@ -73,8 +78,8 @@ class SequentialMoves(ABC):
     name: str
 
     @abstractmethod
-    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray) -> Leg:
+    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg:
         """Drive one leg (see `Mover`)."""
 
     def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]:
-        return [self.move(r.run_id, r.start_xy, r.goal_xy) for r in requests]
+        return [self.move(r.run_id, r.start_xy, r.goal_xy, r.waypoints) for r in requests]

@@ -1,4 +1,6 @@
-"""Kinematic mover: a straight line between points at a nominal speed, nothing can go wrong.
+"""Kinematic mover: straight lines between points at a nominal speed, nothing can go wrong.
+
+A leg is the straight segment to the goal, or the polyline through planned waypoints.
 
 The path length is measured along the traversal surface: the straight planar segment is sampled
 every `sample_m` metres and its 3-D polyline length summed, so climbing over a bump costs more
@@ -42,27 +44,33 @@ class KinematicMover(SequentialMoves):
         self.surface = surface
         self.config = config or KinematicConfig()
 
-    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray) -> Leg:
+    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg:
         scale = self.surface.world_scale
         start = np.asarray(start_xy, dtype=float)
         goal = np.asarray(goal_xy, dtype=float)
-        planar_m = float(np.linalg.norm(scale.to_world_xy(goal - start)))
-        count = max(2, int(np.ceil(planar_m / self.config.sample_m)) + 1)
-        t = np.linspace(0.0, 1.0, count)
-        xy = start + t[:, None] * (goal - start)
+        corners = np.vstack([start, goal]) if waypoints is None else np.vstack([start, np.asarray(waypoints, dtype=float)])
+        xy = np.vstack([self._segment(a, b) for a, b in zip(corners[:-1], corners[1:])] + [corners[-1:]])
         world_xy = scale.to_world_xy(xy)
         z = scale.to_world_z(self.surface.elevation_at(xy))
         path = np.column_stack([world_xy, z])
-        path_length_m = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
-        duration = path_length_m / self.config.speed_mps
-        trajectory = np.column_stack([t * duration, path])
+        steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        path_length_m = float(np.sum(steps))
+        time_s = np.concatenate([[0.0], np.cumsum(steps)]) / self.config.speed_mps
+        trajectory = np.column_stack([time_s, path])
         return Leg(
             start_xy=start,
             goal_xy=goal,
-            end_xy=goal.copy(),
-            planar_m=planar_m,
+            end_xy=corners[-1].copy(),
+            planar_m=float(np.linalg.norm(scale.to_world_xy(corners[-1] - start))),
             path_length_m=path_length_m,
             energy_J=float("nan"),
-            duration_s=duration,
+            duration_s=float(time_s[-1]),
             trajectory=trajectory,
         )
+
+    def _segment(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Points from `a` (included) towards `b` (excluded) every `sample_m` metres or less."""
+        length_m = float(np.linalg.norm(self.surface.world_scale.to_world_xy(b - a)))
+        count = max(1, int(np.ceil(length_m / self.config.sample_m)))
+        t = np.arange(count) / count
+        return a + t[:, None] * (b - a)

@@ -34,7 +34,7 @@ def test_every_cost_model_predicts_non_negative_costs(name, lunar_dir):
 
 
 def test_unknown_cost_model_lists_options():
-    with pytest.raises(InputError, match="unknown cost model 'fuel'; choose one of: euclidean, learned, terrain"):
+    with pytest.raises(InputError, match="unknown cost model 'fuel'; choose one of: euclidean, learned, route, terrain"):
         make_policy("normalized@fuel")
 
 
@@ -111,5 +111,6 @@ def test_energy_policies_use_energy_cost_models():
 def test_energy_constants_follow_the_rover():
     from rover_sim.params import RoverParams
 
-    heavy = EnergyConstants.from_rover(RoverParams(chassis_mass_kg=80.0))
-    assert heavy.mass_kg == pytest.approx(80.0 + 4 * RoverParams().wheel_mass_kg)
+    params = RoverParams(chassis_mass_kg=80.0)
+    heavy = EnergyConstants.from_rover(params)
+    assert heavy.mass_kg == pytest.approx(params.total_mass_kg)

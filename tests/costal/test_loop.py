@@ -142,7 +142,7 @@ class _WallMover(SequentialMoves):
     def __init__(self, surface):
         self.inner = KinematicMover(surface)
 
-    def move(self, run_id, start_xy, goal_xy):
+    def move(self, run_id, start_xy, goal_xy, waypoints=None):
         half = self.inner.move(run_id, start_xy, (np.asarray(start_xy) + np.asarray(goal_xy)) / 2)
         return Leg(**{**half.__dict__, "goal_xy": np.asarray(goal_xy), "ok": False, "reason": "stuck"})
 
