@@ -32,6 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
     surfaces.set_defaults(handler=cmd_surfaces)
     policies = sub.add_parser("policies", help="list the registered query policies")
     policies.set_defaults(handler=cmd_policies)
+    doctor = sub.add_parser("doctor", help="check the installation: MuJoCo, GL backend, video encoder, data paths")
+    doctor.set_defaults(handler=cmd_doctor)
 
     from costal.plugins import add_plugin_commands
 
@@ -130,3 +132,12 @@ def cmd_policies(args: argparse.Namespace) -> int:
         print(f"{entry.name:14s} {entry.summary}")
     print(f"\nthe paper's eight: {' '.join(PAPER_POLICIES)}")
     return 0
+
+
+def cmd_doctor(args: argparse.Namespace) -> int:
+    """Exit 0 when everything needed for campaigns and rendering is present, else 1."""
+    from costal.doctor import report, run_checks
+
+    checks = run_checks()
+    print(report(checks))
+    return 0 if all(c.ok for c in checks) else 1

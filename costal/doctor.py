@@ -1,0 +1,134 @@
+"""``costal doctor``: check the installation and say what is missing and how to install it.
+
+Each check returns a `Check` (name, ok, detail, fix). GL is probed in a child process, because a
+failed EGL or OSMesa initialisation can abort the process that tried it.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+_GL_PROBE = (
+    "import mujoco; ctx = mujoco.GLContext(64, 64); ctx.make_current(); ctx.free(); print('ok')"
+)
+_GL_TIMEOUT_S = 60
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    ok: bool
+    detail: str
+    fix: str = ""
+
+
+def check_python() -> Check:
+    ok = sys.version_info >= (3, 11)
+    return Check("python", ok, sys.version.split()[0], "" if ok else "install Python 3.11 or newer")
+
+
+def _module(name: str, fix: str) -> Check:
+    try:
+        module = __import__(name)
+    except Exception as exc:  # any import failure means the same thing to the user
+        return Check(name, False, f"{type(exc).__name__}: {exc}", fix)
+    return Check(name, True, getattr(module, "__version__", "installed"))
+
+
+def check_mujoco() -> Check:
+    """Import MuJoCo without a GL backend selected: a bad MUJOCO_GL is reported by `check_gl`."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    out = subprocess.run([sys.executable, "-c", "import mujoco; print(mujoco.__version__)"], env=env,
+                         capture_output=True, text=True, timeout=_GL_TIMEOUT_S)
+    if out.returncode == 0:
+        return Check("mujoco", True, out.stdout.strip())
+    last = (out.stderr.strip().splitlines() or ["import failed"])[-1]
+    return Check("mujoco", False, last[:200], "pip install -e . (installs mujoco)")
+
+
+def check_torch() -> Check:
+    check = _module("torch", "pip install torch==2.13.0 (a CPU build), then pip install -e .")
+    if check.ok:
+        import torch
+
+        detail = f"{torch.__version__}, {torch.get_num_threads()} threads, cuda={'yes' if torch.cuda.is_available() else 'no'}"
+        return Check("torch", True, detail)
+    return check
+
+
+def check_gl(backend: str | None = None) -> Check:
+    backend = backend or os.environ.get("MUJOCO_GL", "egl")
+    env = dict(os.environ, MUJOCO_GL=backend)
+    if backend == "osmesa":
+        env.setdefault("PYOPENGL_PLATFORM", "osmesa")
+    try:
+        out = subprocess.run([sys.executable, "-c", _GL_PROBE], env=env, capture_output=True, text=True, timeout=_GL_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return Check(f"gl ({backend})", False, f"no answer in {_GL_TIMEOUT_S} s", _GL_FIX)
+    if out.returncode == 0 and "ok" in out.stdout:
+        return Check(f"gl ({backend})", True, "off-screen context created")
+    last = (out.stderr.strip().splitlines() or ["unknown failure"])[-1]
+    return Check(f"gl ({backend})", False, last[:200], _GL_FIX)
+
+
+_GL_FIX = (
+    "install the Mesa EGL packages: sudo apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri "
+    "(or MUJOCO_GL=osmesa with libosmesa6)"
+)
+
+
+def check_ffmpeg() -> Check:
+    try:
+        import imageio_ffmpeg
+
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except Exception as exc:  # missing package or missing binary
+        return Check("video encoder", False, f"{type(exc).__name__}: {exc}", "pip install imageio-ffmpeg")
+    return Check("video encoder", True, f"ffmpeg at {exe}")
+
+
+def check_lunar_data() -> Check:
+    from costal.surfaces.lunar import LAMP_FILE, LOLA_DEM_FILE, LUNAR_DIR_ENV, STANDIN_DEM_FILE
+
+    folder = os.environ.get(LUNAR_DIR_ENV)
+    if not folder:
+        return Check("lunar data", False, f"{LUNAR_DIR_ENV} is not set",
+                     f"set {LUNAR_DIR_ENV} to a folder with {LAMP_FILE} and a DEM, or pass --lamp/--dem")
+    base = Path(folder).expanduser()
+    missing = [f for f in (LAMP_FILE,) if not (base / f).is_file()]
+    dems = [f for f in (LOLA_DEM_FILE, STANDIN_DEM_FILE) if (base / f).is_file()]
+    if missing or not dems:
+        need = missing + ([] if dems else [f"{LOLA_DEM_FILE} or {STANDIN_DEM_FILE}"])
+        return Check("lunar data", False, f"{base} lacks {', '.join(need)}", "see the README's Surfaces section")
+    return Check("lunar data", True, f"{base}: {LAMP_FILE}, {dems[0]}")
+
+
+CHECKS: tuple[Callable[[], Check], ...] = (
+    check_python,
+    check_torch,
+    lambda: _module("gpytorch", "pip install -e . (installs gpytorch)"),
+    check_mujoco,
+    lambda: _module("distributed", "pip install 'dask[distributed]' (for --scheduler)"),
+    check_gl,
+    check_ffmpeg,
+    check_lunar_data,
+)
+
+
+def run_checks() -> list[Check]:
+    return [check() for check in CHECKS]
+
+
+def report(checks: list[Check]) -> str:
+    lines = []
+    for c in checks:
+        mark = "ok  " if c.ok else "MISS"
+        lines.append(f"[{mark}] {c.name:14s} {c.detail}")
+        if not c.ok and c.fix:
+            lines.append(f"       fix: {c.fix}")
+    return "\n".join(lines)
