@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 
 from costal.errors import CostalError
@@ -29,6 +30,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not hasattr(args, "handler"):
         parser.print_help()
         return EXIT_USAGE
+    warnings.showwarning = _show_warning
     start = time.perf_counter()
     try:
         code = args.handler(args)
@@ -41,6 +43,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if code == 0 and args.command == "run":
         print(f"wall time {time.perf_counter() - start:.1f} s")
     return int(code or 0)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+    """Warnings on the command line: one line, no source excerpt."""
+    print(f"costal: warning: {_one_line(message) if isinstance(message, BaseException) else message}", file=sys.stderr)
 
 
 def _one_line(exc: BaseException) -> str:

@@ -20,6 +20,7 @@ lowest candidate index, so choices are deterministic.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Protocol, runtime_checkable
@@ -29,6 +30,10 @@ import numpy as np
 from costal.compat import Compat
 from costal.errors import InputError
 from costal.registry import Registry
+
+class HorizonWarning(UserWarning):
+    """A movement horizon so small that the constrained policy always falls back."""
+
 
 _HORIZON_RTOL = 1e-9  # grid points exactly on the horizon circle belong to it
 DEFAULT_ENERGY_COST = "learned"
@@ -126,6 +131,13 @@ class ConstrainedVariance:
             raise InputError(
                 f"{self.spec}: the horizon K must be a positive number of grid steps, got {self.steps}; "
                 "e.g. constrained:2"
+            )
+        if self.radius_steps < 1.0 and self.cost_model == "euclidean":
+            warnings.warn(
+                f"{self.spec}: a horizon of {self.radius_steps:g} grid steps holds no neighbour, so the policy "
+                "falls back to the nearest unsampled point at every step; use K >= 1",
+                HorizonWarning,
+                stacklevel=2,
             )
 
     @property

@@ -58,3 +58,12 @@ def test_malformed_geotiff_is_one_line(tmp_path, capsys, lunar_dir):
     code = main(["run", "--surface", "lunar", "--lamp", str(junk), "--out", str(tmp_path / "x")])
     err = capsys.readouterr().err
     assert code == 2 and "is not a readable GeoTIFF" in err and "Traceback" not in err
+
+
+def test_horizon_below_one_step_warns_on_one_line(tmp_path, capsys):
+    code = main(["run", "--surface", "parabola", "--policy", "constrained:0.5", "--budget", "2",
+                 "--fit", "fast", "--out", str(tmp_path / "w")])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert "costal: warning: constrained:0.5: a horizon of 0.5 grid steps holds no neighbour" in err
+    assert "Traceback" not in err

@@ -104,3 +104,14 @@ def test_every_registered_policy_selects_a_valid_index(name):
     index = policy.select(v, np.linalg.norm(xy, axis=1), 0.1)
     assert 0 <= index < 30
     assert policy.spec == spec
+
+
+def test_horizon_below_one_grid_step_warns_and_falls_back():
+    from costal.policies import HorizonWarning
+
+    with pytest.warns(HorizonWarning, match="falls back to the nearest unsampled point"):
+        policy = make_policy("constrained:0.5")
+    v = view([0.1, 0.2, 0.3, 0.9], XY)
+    assert policy.select(v, DIST, DX) == 0
+    with pytest.warns(HorizonWarning):
+        make_policy("constrained:0.9", Compat(sqrt_horizon=True))

@@ -1,0 +1,248 @@
+"""The rover mover: legs driven by a simulated skid-steer rover on the surface's terrain.
+
+This module is the one bridge between `costal` and `rover_sim`: it samples the surface's
+elevation into a heightfield through the surface's `WorldScale` (horizontal and vertical metres
+per native unit, reported by `RoverMover.describe()`), compiles the world once per surface and
+configuration (cached per process), keeps one saved rover state per run, and turns each
+`rover_sim` leg result into a costal `Leg`:
+
+- `start_xy` / `end_xy`: where the rover really was at the start and where it stopped (native);
+- `planar_m`, `path_length_m` (3-D chassis path), `duration_s` (braking included);
+- `energy_J`: the electrical estimate; `energy_components` holds its terms
+  (`rover_sim.energy.ELECTRICAL_TERMS`, which sum to `energy_J`) plus two diagnostics that are
+  not terms: `mechanical_positive_J` (wheel work, equal to `wheel_work_J`) and
+  `mechanical_net_J` (positive plus braking work);
+- `trajectory`: `(k, 4)` `(t_s, x_m, y_m, z_m)` samples at the control rate, world frame.
+
+A run's first leg spawns the rover at `start_xy` facing the goal; later legs continue from where
+the previous one stopped (the loop passes that `end_xy` back as `start_xy`; a start further than
+`start_tolerance_m` from the rover is an error, not a teleport). `reset(run_id)` forgets a run.
+
+`move_many` drives the legs of different runs in a process pool when `workers > 1`; results are
+bit-identical to `workers=1` (see `rover_sim.parallel`). Same inputs give the same trajectory.
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Mapping, Sequence
+from typing import Any, TypeVar
+
+import numpy as np
+
+from costal.errors import InputError, SimulationError
+from costal.movers.base import Leg, MoveRequest
+from costal.surfaces.base import Surface
+from rover_sim.controller import ControllerConfig
+from rover_sim.drive import LegLimits, LegResult, SimulationDiverged
+from rover_sim.energy import ELECTRICAL_TERMS
+from rover_sim.params import RoverParams
+from rover_sim.parallel import LegPool
+from rover_sim.runs import DriveConfig, JobResult, LegJob, run_job
+from rover_sim.scale import WorldScale
+from rover_sim.slopes import SlopeReport, slope_distribution
+from rover_sim.terrain import TerrainConfig, sample_terrain
+from rover_sim.world import PhysicsConfig, RoverWorld, build_world
+
+T = TypeVar("T")
+_WORLDS: weakref.WeakKeyDictionary[Surface, dict[tuple, RoverWorld]] = weakref.WeakKeyDictionary()
+_DEFAULT_START_TOLERANCE_M = 0.5  # metres; twice the arrival tolerance, far below a grid step
+
+
+class RoverMover:
+    """Drives legs on `surface` with the MuJoCo rover (see module docstring).
+
+    Args:
+        surface: the surface to drive on.
+        params: rover parameters (a `RoverParams` or a mapping of its fields).
+        terrain: heightfield sampling (a `TerrainConfig` or mapping).
+        controller: waypoint controller (a `ControllerConfig` or mapping).
+        limits: stuck detection (a `LegLimits` or mapping).
+        physics: solver settings (a `PhysicsConfig` or mapping).
+        world_scale: override of the surface's default `WorldScale`.
+        workers: processes for `move_many`; 1 drives every leg in this process.
+        start_tolerance_m: largest accepted gap between a leg's `start_xy` and the rover, metres.
+
+    Raises:
+        InputError: an option that is not a valid configuration (the message names the field).
+    """
+
+    name = "rover"
+
+    def __init__(
+        self,
+        surface: Surface,
+        *,
+        params: RoverParams | Mapping[str, Any] | None = None,
+        terrain: TerrainConfig | Mapping[str, Any] | None = None,
+        controller: ControllerConfig | Mapping[str, Any] | None = None,
+        limits: LegLimits | Mapping[str, Any] | None = None,
+        physics: PhysicsConfig | Mapping[str, Any] | None = None,
+        world_scale: WorldScale | Mapping[str, Any] | None = None,
+        workers: int = 1,
+        start_tolerance_m: float = _DEFAULT_START_TOLERANCE_M,
+    ) -> None:
+        self.surface = surface
+        self.scale = _coerce("world_scale", WorldScale, world_scale) or surface.world_scale
+        self.params = _coerce("params", RoverParams, params) or RoverParams()
+        self.terrain_config = _coerce("terrain", TerrainConfig, terrain) or TerrainConfig()
+        self.physics = _coerce("physics", PhysicsConfig, physics) or PhysicsConfig()
+        self.drive = DriveConfig(
+            controller=_coerce("controller", ControllerConfig, controller) or ControllerConfig(),
+            limits=_coerce("limits", LegLimits, limits) or LegLimits(),
+        )
+        if not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1):
+            raise InputError(f"rover mover: workers must be an int >= 1, got {workers!r}")
+        if not (isinstance(start_tolerance_m, (int, float)) and start_tolerance_m > 0):
+            raise InputError(f"rover mover: start_tolerance_m must be > 0 metres, got {start_tolerance_m!r}")
+        self.workers = workers
+        self.start_tolerance_m = float(start_tolerance_m)
+        self.world = self._world()
+        self._data = self.world.new_data()
+        self._runs: dict[int, JobResult] = {}
+        self._pool: LegPool | None = None
+        self._finalizer: weakref.finalize | None = None
+
+    def describe(self) -> str:
+        """The world scale and the terrain's slope distribution, one line each."""
+        return f"world scale: {self.scale.describe()}\nterrain: {self.slopes().describe()}"
+
+    def slopes(self) -> SlopeReport:
+        """Slope distribution of the terrain over the sample grid."""
+        return slope_distribution(self.world.terrain)
+
+    def reset(self, run_id: int | None = None) -> None:
+        """Forget run `run_id` (all runs when None): its next leg spawns a new rover."""
+        if run_id is None:
+            self._runs.clear()
+        else:
+            self._runs.pop(run_id, None)
+
+    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray) -> Leg:
+        """Drive run `run_id` from `start_xy` to `goal_xy` (native units); see module docstring."""
+        return self.move_many([MoveRequest(run_id, start_xy, goal_xy)])[0]
+
+    def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]:
+        """Drive one leg for each request; requests must name distinct runs.
+
+        Raises:
+            InputError: a run named twice, non-finite or off-terrain points, or a start far from
+                where that run's rover is.
+            SimulationError: the physics diverged (not an ordinary failed leg).
+        """
+        ids = [r.run_id for r in requests]
+        if len(set(ids)) != len(ids):
+            raise InputError(
+                f"move_many got run ids {ids}: each run may appear once per call, because a run's "
+                "next leg starts where its previous one stopped; call move_many once per step"
+            )
+        jobs = [self._job(r) for r in requests]
+        try:
+            if self.workers > 1 and len(jobs) > 1:
+                results = self._ensure_pool().run(jobs, self.drive)
+            else:
+                results = [run_job(self.world, self._data, job, self.drive) for job in jobs]
+        except SimulationDiverged as exc:
+            raise SimulationError(f"rover on {self.surface.name!r}: {exc}") from exc
+        legs = []
+        for request, result in zip(requests, results):
+            self._runs[request.run_id] = result
+            legs.append(self._to_leg(request, result.legs[0]))
+        return legs
+
+    def close(self) -> None:
+        """Stop the worker processes, if any (the mover stays usable and restarts them)."""
+        if self._finalizer is not None:
+            self._finalizer()
+        self._pool = None
+        self._finalizer = None
+
+    def __enter__(self) -> RoverMover:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _world(self) -> RoverWorld:
+        key = (self.scale, self.terrain_config, self.params, self.physics)
+        worlds = _WORLDS.setdefault(self.surface, {})
+        if key not in worlds:
+            try:
+                terrain = sample_terrain(self.surface.elevation_at, self.surface.bounds, self.scale, self.terrain_config)
+                worlds[key] = build_world(terrain, self.params, self.physics)
+            except ValueError as exc:
+                raise InputError(f"rover on {self.surface.name!r}: {exc}") from exc
+        return worlds[key]
+
+    def _ensure_pool(self) -> LegPool:
+        if self._pool is None:
+            self._pool = LegPool(self.world.terrain, self.params, self.physics, self.workers)
+            self._finalizer = weakref.finalize(self, self._pool.close)
+        return self._pool
+
+    def _job(self, request: MoveRequest) -> LegJob:
+        start_m = self.scale.to_world_xy(_point("start_xy", request.start_xy))
+        goal_m = self.scale.to_world_xy(_point("goal_xy", request.goal_xy))
+        guard = self.drive.limits.map_guard_m + max(self.params.chassis_size_m[0], self.params.track_m)
+        for label, point in (("start_xy", start_m), ("goal_xy", goal_m)):
+            if not self.world.terrain.contains(point, guard_m=guard):
+                raise InputError(
+                    f"rover on {self.surface.name!r}: {label} {np.round(self.scale.to_native_xy(point), 4).tolist()} "
+                    f"is off the terrain (surface bounds {self.surface.bounds} plus a "
+                    f"{self.terrain_config.margin_m} m margin); move it inside or widen TerrainConfig.margin_m"
+                )
+        previous = self._runs.get(request.run_id)
+        if previous is None:
+            return LegJob(goals_m=goal_m[None], spawn_xy_m=start_m)
+        at = previous.legs[-1].end_m[:2]
+        if not previous.rescue_next and float(np.hypot(*(at - start_m))) > self.start_tolerance_m:
+            raise InputError(
+                f"rover run {request.run_id}: the leg starts at {np.round(request.start_xy, 4).tolist()} but the "
+                f"rover stopped at {np.round(self.scale.to_native_xy(at), 4).tolist()} (native units); pass the "
+                "previous leg's end_xy as start_xy, or call reset(run_id) to spawn a new rover"
+            )
+        return LegJob(goals_m=goal_m[None], state=previous.state, spawn_xy_m=start_m, rescue=previous.rescue_next)
+
+    def _to_leg(self, request: MoveRequest, result: LegResult) -> Leg:
+        energy = result.energy
+        components = energy.components()
+        assert tuple(components) == ELECTRICAL_TERMS
+        components.update(mechanical_positive_J=energy.mechanical_positive_J, mechanical_net_J=energy.mechanical_net_J)
+        trajectory = np.column_stack([result.times_s, result.positions_m])
+        return Leg(
+            start_xy=self.scale.to_native_xy(result.start_m[:2]),
+            goal_xy=np.asarray(request.goal_xy, dtype=float).copy(),
+            end_xy=self.scale.to_native_xy(result.end_m[:2]),
+            planar_m=result.planar_m,
+            path_length_m=result.path_length_m,
+            energy_J=energy.electrical_J,
+            duration_s=result.duration_s,
+            ok=result.ok,
+            reason=result.reason,
+            trajectory=trajectory,
+            energy_components=components,
+        )
+
+
+def _coerce(option: str, kind: type[T], value: T | Mapping[str, Any] | None) -> T | None:
+    """`value` as a `kind` instance: passed through, built from a mapping, or None."""
+    if value is None or isinstance(value, kind):
+        return value
+    if isinstance(value, Mapping):
+        try:
+            return kind(**value)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"rover mover option {option}={dict(value)!r}: {exc}") from exc
+    raise InputError(
+        f"rover mover option {option} must be a {kind.__name__} or a mapping of its fields, got {type(value).__name__}"
+    )
+
+
+def _point(label: str, xy: np.ndarray) -> np.ndarray:
+    point = np.asarray(xy, dtype=float)
+    if point.shape != (2,) or not np.all(np.isfinite(point)):
+        raise InputError(f"rover mover: {label} must be a finite (2,) native point, got {np.asarray(xy).tolist()!r}")
+    return point
+
+
+__all__ = ["RoverMover"]
