@@ -14,12 +14,18 @@ configuration (cached per process), keeps one saved rover state per run, and tur
   `mechanical_net_J` (positive plus braking work);
 - `trajectory`: `(k, 4)` `(t_s, x_m, y_m, z_m)` samples at the control rate, world frame.
 
-A run's first leg spawns the rover at `start_xy` facing the goal; later legs continue from where
-the previous one stopped (the loop passes that `end_xy` back as `start_xy`; a start further than
-`start_tolerance_m` from the rover is an error, not a teleport). `reset(run_id)` forgets a run.
+A request's `waypoints` (a planned route ending at the goal) replace the straight line as the
+path the controller follows. A run's first leg spawns the rover at `start_xy` facing the goal;
+later legs continue from where the previous one stopped (the loop passes that `end_xy` back as
+`start_xy`; a start further than `start_tolerance_m` from the rover is an error, not a teleport).
+After a leg that ends tilted or off the map, the next leg first rescues the rover (respawns it
+upright where it stood, `rover_sim.runs`). `reset(run_id)` forgets a run.
 
 `move_many` drives the legs of different runs in a process pool when `workers > 1`; results are
-bit-identical to `workers=1` (see `rover_sim.parallel`). Same inputs give the same trajectory.
+bit-identical to `workers=1` (see `rover_sim.parallel`). The default is `workers=1`: on the
+2-core development machine the pool did not pay (see `benchmarks/bench_rover.py --parallel`).
+Same inputs give the same trajectory, bit for bit. Worlds are cached in a weak per-surface map,
+so a surface that is garbage-collected takes its compiled worlds with it.
 """
 
 from __future__ import annotations
@@ -118,16 +124,19 @@ class RoverMover:
         else:
             self._runs.pop(run_id, None)
 
-    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray) -> Leg:
-        """Drive run `run_id` from `start_xy` to `goal_xy` (native units); see module docstring."""
-        return self.move_many([MoveRequest(run_id, start_xy, goal_xy)])[0]
+    def move(
+        self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None
+    ) -> Leg:
+        """Drive run `run_id` from `start_xy` to `goal_xy` (native units), along the planned
+        `(k, 2)` route `waypoints` (last point the goal) when given; see module docstring."""
+        return self.move_many([MoveRequest(run_id, start_xy, goal_xy, waypoints)])[0]
 
     def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]:
         """Drive one leg for each request; requests must name distinct runs.
 
         Raises:
-            InputError: a run named twice, non-finite or off-terrain points, or a start far from
-                where that run's rover is.
+            InputError: a run named twice, non-finite or off-terrain points, a route that does
+                not end at its goal, or a start far from where that run's rover is.
             SimulationError: the physics diverged (not an ordinary failed leg).
         """
         ids = [r.run_id for r in requests]
@@ -168,7 +177,8 @@ class RoverMover:
         worlds = _WORLDS.setdefault(self.surface, {})
         if key not in worlds:
             try:
-                terrain = sample_terrain(self.surface.elevation_at, self.surface.bounds, self.scale, self.terrain_config)
+                surface = self.surface
+                terrain = sample_terrain(surface.elevation_at, surface.bounds, self.scale, self.terrain_config)
                 worlds[key] = build_world(terrain, self.params, self.physics)
             except ValueError as exc:
                 raise InputError(f"rover on {self.surface.name!r}: {exc}") from exc
@@ -183,8 +193,10 @@ class RoverMover:
     def _job(self, request: MoveRequest) -> LegJob:
         start_m = self.scale.to_world_xy(_point("start_xy", request.start_xy))
         goal_m = self.scale.to_world_xy(_point("goal_xy", request.goal_xy))
+        route_m = None if request.waypoints is None else self.scale.to_world_xy(_route(request))
         guard = self.drive.limits.map_guard_m + max(self.params.chassis_size_m[0], self.params.track_m)
-        for label, point in (("start_xy", start_m), ("goal_xy", goal_m)):
+        waypoints = [] if route_m is None else [("waypoint", p) for p in route_m]
+        for label, point in [("start_xy", start_m), ("goal_xy", goal_m), *waypoints]:
             if not self.world.terrain.contains(point, guard_m=guard):
                 raise InputError(
                     f"rover on {self.surface.name!r}: {label} {np.round(self.scale.to_native_xy(point), 4).tolist()} "
@@ -193,7 +205,7 @@ class RoverMover:
                 )
         previous = self._runs.get(request.run_id)
         if previous is None:
-            return LegJob(goals_m=goal_m[None], spawn_xy_m=start_m)
+            return LegJob(goals_m=goal_m[None], routes_m=(route_m,), spawn_xy_m=start_m)
         at = previous.legs[-1].end_m[:2]
         if not previous.rescue_next and float(np.hypot(*(at - start_m))) > self.start_tolerance_m:
             raise InputError(
@@ -201,7 +213,8 @@ class RoverMover:
                 f"rover stopped at {np.round(self.scale.to_native_xy(at), 4).tolist()} (native units); pass the "
                 "previous leg's end_xy as start_xy, or call reset(run_id) to spawn a new rover"
             )
-        return LegJob(goals_m=goal_m[None], state=previous.state, spawn_xy_m=start_m, rescue=previous.rescue_next)
+        return LegJob(goals_m=goal_m[None], routes_m=(route_m,), state=previous.state, spawn_xy_m=start_m,
+                      rescue=previous.rescue_next)
 
     def _to_leg(self, request: MoveRequest, result: LegResult) -> Leg:
         energy = result.energy
@@ -236,6 +249,19 @@ def _coerce(option: str, kind: type[T], value: T | Mapping[str, Any] | None) -> 
     raise InputError(
         f"rover mover option {option} must be a {kind.__name__} or a mapping of its fields, got {type(value).__name__}"
     )
+
+
+def _route(request: MoveRequest) -> np.ndarray:
+    """The request's waypoints as `(k, 2)` native points, checked to end at its goal."""
+    waypoints = np.asarray(request.waypoints, dtype=float)
+    if waypoints.ndim != 2 or waypoints.shape[1] != 2 or len(waypoints) < 1 or not np.all(np.isfinite(waypoints)):
+        raise InputError(f"rover mover: waypoints must be finite (k, 2) native points, got shape {waypoints.shape}")
+    if not np.allclose(waypoints[-1], request.goal_xy):
+        raise InputError(
+            f"rover mover: the route's last waypoint {waypoints[-1].tolist()} is not the goal "
+            f"{np.asarray(request.goal_xy).tolist()}; end the route at the goal"
+        )
+    return waypoints
 
 
 def _point(label: str, xy: np.ndarray) -> np.ndarray:

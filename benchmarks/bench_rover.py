@@ -1,0 +1,176 @@
+"""Benchmark of the MuJoCo rover: real-time factor per surface and the wall time of a trial.
+
+For each surface it builds the rover mover (terrain + model), reports the world scale and the
+slope distribution, then drives one trial's worth of legs for one run: `--legs` legs between
+random grid neighbours 1-3 grid steps apart (Chebyshev distance) plus `--long` legs to random grid
+points at least half the grid width away, each leg starting where the previous one stopped.
+It reports the real-time factor (simulated seconds per wall second, and per CPU second of this
+process, which is robust to other load on the machine), legs that failed and why, and the
+measured energy per metre of path. `--flat` adds straight driving on flat ground, and
+`--parallel B` times a lockstep batch of B runs with `workers=1` against `workers=2`.
+
+    .venv/bin/python benchmarks/bench_rover.py            # full: 110 + 5 legs on each surface
+    .venv/bin/python benchmarks/bench_rover.py --quick    # seconds: 12 + 1 legs on Townsend
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from costal.movers import MoveRequest
+from costal.movers.rover import RoverMover
+from costal.surfaces import LUNAR_DIR_ENV, get_surface
+from costal.surfaces.base import Surface
+
+REPO = Path(__file__).resolve().parents[1]
+LUNAR_DIR = REPO / ".." / "shared" / "data" / "lunar"
+
+
+def neighbour_goal(surface: Surface, at: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A grid point 1-3 grid steps from the grid point nearest `at` (Chebyshev), inside the grid."""
+    here = surface.points[surface.nearest_index(at)]
+    x0, x1, y0, y1 = surface.bounds
+    while True:
+        step = rng.integers(-3, 4, size=2)
+        goal = here + step * surface.dx
+        if 1 <= np.abs(step).max() <= 3 and x0 - 1e-9 <= goal[0] <= x1 + 1e-9 and y0 - 1e-9 <= goal[1] <= y1 + 1e-9:
+            return goal
+
+
+def far_goal(surface: Surface, at: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A random grid point at least half the grid width from `at`."""
+    far = surface.points[np.hypot(*(surface.points - at).T) >= surface.width / 2]
+    return far[rng.integers(len(far))]
+
+
+def trial(surface: Surface, legs: int, long_legs: int, seed: int) -> dict:
+    """Drive one run's trial of legs; returns timings and tallies."""
+    build = time.perf_counter()
+    mover = RoverMover(surface)
+    build_s = time.perf_counter() - build
+    rng = np.random.default_rng(seed)
+    position = surface.points[rng.integers(surface.size)]
+    kinds = ["neighbour"] * legs + ["long"] * long_legs
+    sim_s = wall_s = cpu_s = 0.0
+    reasons: Counter[str] = Counter()
+    energy = path = mech = 0.0
+    for kind in kinds:
+        goal = neighbour_goal(surface, position, rng) if kind == "neighbour" else far_goal(surface, position, rng)
+        wall, cpu = time.perf_counter(), time.process_time()
+        leg = mover.move(0, position, goal)
+        wall_s += time.perf_counter() - wall
+        cpu_s += time.process_time() - cpu
+        sim_s += leg.duration_s
+        reasons[leg.reason] += 1
+        energy += leg.energy_J
+        mech += leg.energy_components["mechanical_positive_J"]
+        path += leg.path_length_m
+        position = leg.end_xy
+    return {
+        "surface": surface.name,
+        "scale": surface.world_scale.describe(),
+        "terrain_cells": list(mover.world.terrain.heights_m.shape),
+        "build_s": build_s,
+        "slopes": mover.slopes().describe(),
+        "legs": len(kinds),
+        "reasons": dict(reasons),
+        "sim_s": sim_s,
+        "wall_s": wall_s,
+        "cpu_s": cpu_s,
+        "rtf_wall": sim_s / wall_s,
+        "rtf_cpu": sim_s / cpu_s,
+        "electrical_J_per_m": energy / path,
+        "wheel_work_J_per_m": mech / path,
+        "path_m": path,
+    }
+
+
+def flat_ground() -> dict:
+    """Straight legs on flat ground: J per metre against C_rr m g."""
+    from costal.surfaces import surface_from_function
+    from rover_sim.params import GRAVITY_MPS2
+
+    surface = surface_from_function(
+        "flat", lambda x1, x2: x1, elevation=lambda x1, x2: 0 * x1, lo=-10.0, hi=10.0, dx=1.0
+    )
+    mover = RoverMover(surface)
+    legs = [mover.move(run, np.array([-8.0, y]), np.array([8.0, y])) for run, y in enumerate((-4.0, 0.0, 4.0))]
+    p = mover.params
+    return {
+        "wheel_work_J_per_m": float(np.mean([l.energy_components["mechanical_positive_J"] / l.planar_m for l in legs])),
+        "electrical_J_per_m": float(np.mean([l.energy_J / l.planar_m for l in legs])),
+        "crr_m_g": p.rolling_resistance * p.total_mass_kg * GRAVITY_MPS2,
+    }
+
+
+def parallel(surface: Surface, runs: int, steps: int, seed: int) -> dict:
+    """Wall time of lockstep batches of `runs` legs with 1 and 2 workers (the same legs).
+
+    The first batch, which with 2 workers also starts the pool, is timed apart from the rest.
+    """
+    out: dict = {}
+    for workers in (1, 2):
+        rng = np.random.default_rng(seed)
+        with RoverMover(surface, workers=workers) as mover:
+            positions = [surface.points[rng.integers(surface.size)] for _ in range(runs)]
+            times = []
+            for _ in range(steps):
+                goals = [neighbour_goal(surface, at, rng) for at in positions]
+                requests = [MoveRequest(r, positions[r], goals[r]) for r in range(runs)]
+                start = time.perf_counter()
+                positions = [leg.end_xy for leg in mover.move_many(requests)]
+                times.append(time.perf_counter() - start)
+        out[f"workers_{workers}"] = {"first_batch_s": times[0], "other_batches_s": sum(times[1:])}
+    out["speedup_after_start"] = out["workers_1"]["other_batches_s"] / out["workers_2"]["other_batches_s"]
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="12 + 1 legs on Townsend only")
+    parser.add_argument("--surfaces", nargs="+", default=None, help="default: parabola townsend lunar")
+    parser.add_argument("--legs", type=int, default=110, help="neighbour legs per trial")
+    parser.add_argument("--long", type=int, default=5, help="long legs per trial")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--flat", action="store_true", help="also measure J/m on flat ground")
+    parser.add_argument("--parallel", type=int, default=0, metavar="B", help="also time B runs with 1 vs 2 workers")
+    parser.add_argument("--json", type=Path, help="write the results here")
+    args = parser.parse_args()
+    os.environ.setdefault(LUNAR_DIR_ENV, str(LUNAR_DIR.resolve()))
+    if args.quick:
+        args.surfaces, args.legs, args.long = args.surfaces or ["townsend"], 12, 1
+    results: dict = {"trials": []}
+    for name in args.surfaces or ["parabola", "townsend", "lunar"]:
+        row = trial(get_surface(name), args.legs, args.long, args.seed)
+        results["trials"].append(row)
+        print(
+            f"{name:9s} {row['legs']} legs: sim {row['sim_s']:.0f} s, wall {row['wall_s']:.1f} s, "
+            f"RTF {row['rtf_wall']:.0f}x wall / {row['rtf_cpu']:.0f}x CPU; {row['reasons']}; "
+            f"{row['electrical_J_per_m']:.0f} J/m electrical, {row['wheel_work_J_per_m']:.0f} J/m wheel work; "
+            f"build {row['build_s']:.2f} s, hfield {row['terrain_cells']}"
+        )
+        print(f"          terrain {row['slopes']}")
+    if args.flat:
+        results["flat"] = flat_ground()
+        f = results["flat"]
+        print(f"flat      {f['wheel_work_J_per_m']:.1f} J/m wheel work (C_rr m g = {f['crr_m_g']:.1f}), "
+              f"{f['electrical_J_per_m']:.1f} J/m electrical")
+    if args.parallel:
+        results["parallel"] = p = parallel(get_surface("townsend"), args.parallel, 6, args.seed)
+        one, two = p["workers_1"], p["workers_2"]
+        print(f"parallel  {args.parallel} runs x 6 steps on townsend: first batch {one['first_batch_s']:.1f} s "
+              f"(1 worker) / {two['first_batch_s']:.1f} s (2 workers, pool start included); next 5 batches "
+              f"{one['other_batches_s']:.1f} s / {two['other_batches_s']:.1f} s (x{p['speedup_after_start']:.2f})")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2))
+
+
+if __name__ == "__main__":
+    main()

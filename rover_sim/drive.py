@@ -1,0 +1,335 @@
+"""Driving one leg: the control loop, stuck detection and metering.
+
+`drive_leg(world, data, goal_xy_m)` runs the pure-pursuit controller at `control_hz` over a
+physics loop at `1 / timestep`, meters every physics step (`rover_sim.energy`) and samples the
+chassis pose every control step. A leg always ends, for one of these reasons:
+
+- ``"arrived"``: the rover came to rest within `arrive_tolerance_m` of the goal (ok);
+- ``"stuck"``: neither the route length left to the goal fell by `progress_m` nor, while turning
+  in place, the heading error by `progress_rad`, within `progress_window_s`;
+- ``"tilt"``: the chassis tilted more than `max_tilt_deg` from upright;
+- ``"off_map"``: the chassis left the heightfield (less `map_guard_m`) or fell below it;
+- ``"timeout"``: the leg took longer than `base_time_s + time_per_m_s * route length`.
+
+The rover brakes when it is within `0.8 * arrive_tolerance_m` of the goal on the final stretch
+of its route, and after every other ending, for up to `settle_s`, so the reported end is where
+it actually stopped. Braking holds the wheel angles (a proportional outer loop on the velocity
+servos, `_HOLD_GAIN_PER_S`); a plain zero-speed command would let the rover creep down a slope at
+the speed error the servo needs for the holding torque (2.4 cm/s on 20 deg). A numerically
+diverging simulation raises `SimulationDiverged` instead: that is a modelling fault, not an
+ordinary failed leg.
+
+Metering: drive torque and wheel speed are recorded every physics step and integrated once at
+the end of the leg (`rover_sim.energy`); the chassis pose is sampled every control step, and the
+3-D path length is the length of that sampled polyline.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from rover_sim.controller import ControllerConfig, PurePursuit
+from rover_sim.energy import EnergyMeter, EnergyReport
+from rover_sim.route import Route
+from rover_sim.world import RoverWorld
+
+_HOLD_GAIN_PER_S = 5.0  # wheel speed command per radian of wheel drift while braking, 1/s
+_BRAKE_FRACTION = 0.8  # brake this deep inside the arrival tolerance: stopping takes a few cm
+_BUFFER_STEPS = 4096  # initial per-leg record length, physics steps (doubles when full)
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+class SimulationDiverged(RuntimeError):
+    """The physics blew up (non-finite state, or MuJoCo reset a bad acceleration)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class LegLimits:
+    """When a leg gives up (see module docstring).
+
+    Args:
+        progress_window_s: the time without progress after which a leg is stuck, seconds.
+        progress_m: reduction of the route length left that counts as progress, metres.
+        progress_rad: heading-error reduction that counts as progress while turning, rad.
+        max_tilt_deg: chassis tilt that ends a leg, degrees (static rollover is about 43 deg).
+        base_time_s: fixed part of the time limit, seconds.
+        time_per_m_s: time limit per metre of route, s/m.
+        map_guard_m: a leg ends off-map this far inside the heightfield's edge, metres.
+        settle_s: longest braking phase at the end of a leg, seconds.
+        rest_speed_mps: chassis speed below which the rover counts as at rest, m/s.
+    """
+
+    progress_window_s: float = 6.0
+    progress_m: float = 0.10
+    progress_rad: float = 0.2
+    max_tilt_deg: float = 40.0
+    base_time_s: float = 20.0
+    time_per_m_s: float = 6.0
+    map_guard_m: float = 0.5
+    settle_s: float = 1.5
+    rest_speed_mps: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("progress_window_s", "progress_m", "progress_rad", "base_time_s", "settle_s", "rest_speed_mps"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"LegLimits.{name} must be a finite number > 0, got {value!r}")
+        for name in ("time_per_m_s", "map_guard_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"LegLimits.{name} must be a finite number >= 0, got {value!r}")
+        if not 0 < self.max_tilt_deg < 90:
+            raise ValueError(f"LegLimits.max_tilt_deg must be in (0, 90) degrees, got {self.max_tilt_deg!r}")
+
+    def time_limit_s(self, route_m: float) -> float:
+        """The time limit of a leg whose route is `route_m` long, seconds."""
+        return self.base_time_s + self.time_per_m_s * route_m
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LegResult:
+    """What one leg did, in world metres and seconds.
+
+    Args:
+        ok: whether the rover came to rest within tolerance of the goal.
+        reason: ``"arrived"`` or why the leg ended (see module docstring).
+        goal_m: `(2,)` goal, metres.
+        times_s: `(k,)` sample times from the leg's start, seconds (control rate, then the end).
+        positions_m: `(k, 3)` chassis centre positions, metres.
+        yaw_rad: `(k,)` chassis headings, rad.
+        duration_s: simulated time of the leg, braking included, seconds.
+        energy: the energy meter's report.
+    """
+
+    ok: bool
+    reason: str
+    goal_m: np.ndarray
+    times_s: np.ndarray
+    positions_m: np.ndarray
+    yaw_rad: np.ndarray
+    duration_s: float
+    energy: EnergyReport
+
+    @property
+    def start_m(self) -> np.ndarray:
+        """`(3,)` chassis position at the start, metres."""
+        return self.positions_m[0]
+
+    @property
+    def end_m(self) -> np.ndarray:
+        """`(3,)` chassis position where the rover stopped, metres."""
+        return self.positions_m[-1]
+
+    @property
+    def planar_m(self) -> float:
+        """Straight planar distance from start to end, metres."""
+        return float(np.hypot(*(self.end_m[:2] - self.start_m[:2])))
+
+    @property
+    def path_length_m(self) -> float:
+        """3-D length of the sampled chassis path, metres."""
+        return float(np.sum(np.linalg.norm(np.diff(self.positions_m, axis=0), axis=1)))
+
+    @property
+    def final_distance_m(self) -> float:
+        """Planar distance from where the rover stopped to the goal, metres."""
+        return float(np.hypot(*(self.goal_m - self.end_m[:2])))
+
+
+def pose(world: RoverWorld, data: mujoco.MjData) -> tuple[np.ndarray, float, float]:
+    """Chassis `(position (3,) m, yaw rad, tilt rad)` read from the free joint's `qpos`."""
+    x, y, z, yaw, tilt = _pose(data.qpos, world.root_qpos.start)
+    return np.array([x, y, z]), yaw, tilt
+
+
+def _pose(qpos: np.ndarray, at: int) -> tuple[float, float, float, float, float]:
+    """`(x, y, z, yaw, tilt)` of the free joint whose `qpos` starts at `at`, as floats."""
+    x, y, z, qw, qx, qy, qz = qpos[at : at + 7].tolist()
+    yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+    up_z = 1 - 2 * (qx * qx + qy * qy)  # z component of the chassis up axis
+    return x, y, z, yaw, math.acos(max(-1.0, min(1.0, up_z)))
+
+
+class _Recorder:
+    """Drive torques and wheel speeds of every physics step of a leg, in a growing buffer."""
+
+    def __init__(self, world: RoverWorld, data: mujoco.MjData, model: mujoco.MjModel) -> None:
+        self._torque = data.actuator_force[world.drive]  # views: updated by every mj_step
+        self._speed = data.qvel[world.wheel_qvel]
+        self._ctrl = data.ctrl[world.drive]
+        self._model, self._data = model, data
+        self.torques = np.empty((_BUFFER_STEPS, 4))
+        self.speeds = np.empty((_BUFFER_STEPS, 4))
+        self.count = 0
+
+    def run(self, steps: int, ctrl: np.ndarray | tuple[float, ...]) -> None:
+        """Set the four wheel speed commands and step `steps` times, recording each step."""
+        self._ctrl[:] = ctrl
+        if self.count + steps > len(self.torques):
+            grow = max(len(self.torques), steps)
+            self.torques = np.concatenate([self.torques, np.empty((grow, 4))])
+            self.speeds = np.concatenate([self.speeds, np.empty((grow, 4))])
+        model, data, torques, speeds = self._model, self._data, self.torques, self.speeds
+        torque, speed = self._torque, self._speed
+        for k in range(self.count, self.count + steps):
+            mujoco.mj_step(model, data)
+            torques[k] = torque
+            speeds[k] = speed
+        self.count += steps
+
+
+def drive_leg(
+    world: RoverWorld,
+    data: mujoco.MjData,
+    goal_xy_m: np.ndarray,
+    controller: ControllerConfig | None = None,
+    limits: LegLimits | None = None,
+    waypoints_m: np.ndarray | None = None,
+) -> LegResult:
+    """Drive from the rover's current pose towards `goal_xy_m` until it arrives or gives up.
+
+    Args:
+        world: the world.
+        data: the run's data, holding the rover where the previous leg (or `spawn`) left it.
+        goal_xy_m: `(2,)` goal, world metres.
+        controller: controller settings; defaults to `ControllerConfig()`.
+        limits: stuck-detection settings; defaults to `LegLimits()`.
+        waypoints_m: `(k, 2)` planned route to follow instead of the straight line, world metres;
+            its last point must be the goal.
+
+    Returns:
+        The leg's result; `data` holds the rover where it stopped.
+
+    Raises:
+        ValueError: if the physics timestep does not divide the control period, or the route
+            does not end at the goal.
+        SimulationDiverged: if the state became non-finite or MuJoCo flagged a bad acceleration.
+    """
+    controller = controller or ControllerConfig()
+    limits = limits or LegLimits()
+    model, dt = world.model, world.timestep_s
+    substeps = int(round(1.0 / (controller.control_hz * dt)))
+    if substeps < 1 or not math.isclose(substeps * dt * controller.control_hz, 1.0, rel_tol=1e-9):
+        raise ValueError(
+            f"ControllerConfig.control_hz {controller.control_hz} Hz needs a whole number of "
+            f"{dt} s physics steps per control period; choose e.g. {1.0 / (10 * dt):g} Hz"
+        )
+    goal = np.asarray(goal_xy_m, dtype=float).copy()
+    gx, gy = float(goal[0]), float(goal[1])
+    if waypoints_m is not None and not np.allclose(np.asarray(waypoints_m, dtype=float)[-1], goal):
+        raise ValueError(
+            f"the route's last waypoint {np.asarray(waypoints_m)[-1].tolist()} must be the goal {goal.tolist()}; "
+            "append the goal to the waypoints"
+        )
+    pilot = PurePursuit(controller, world.params)
+    recorder = _Recorder(world, data, model)
+    left = world.left
+    root = world.root_qpos.start
+    warnings0 = data.warning[_BADQACC].number
+    x0, x1, y0, y1 = world.terrain.extent_m
+    guard = limits.map_guard_m
+    floor = float(world.terrain.heights_m.min()) - 1.0
+    x, y, z, yaw, tilt = _pose(data.qpos, root)
+    via = np.empty((0, 2)) if waypoints_m is None else np.asarray(waypoints_m, dtype=float)[:-1]
+    route = Route(np.vstack([[x, y], via, goal]))
+    t0 = data.time
+    time_limit = limits.time_limit_s(route.length)
+    samples: list[tuple[float, float, float, float, float]] = [(0.0, x, y, z, yaw)]
+    max_tilt = math.radians(limits.max_tilt_deg)
+    brake_radius = _BRAKE_FRACTION * controller.arrive_tolerance_m
+    final_stretch = controller.lookahead_m + controller.arrive_tolerance_m
+    settle_periods = max(1, int(round(limits.settle_s * controller.control_hz)))
+    remaining = best_remaining = route.length
+    best_alpha = math.inf
+    last_progress = 0.0
+    turning = False
+    reason = ""
+    while not reason:
+        elapsed = data.time - t0
+        distance = math.hypot(gx - x, gy - y)
+        if not (x0 + guard <= x <= x1 - guard and y0 + guard <= y <= y1 - guard) or z < floor:
+            reason = "off_map"
+        elif tilt > max_tilt:
+            reason = "tilt"
+        elif distance <= brake_radius and remaining <= final_stretch:
+            _brake(recorder, world, data, substeps, settle_periods, limits.rest_speed_mps, samples, t0)
+            x, y, z, yaw, tilt = _pose(data.qpos, root)
+            if math.hypot(gx - x, gy - y) <= controller.arrive_tolerance_m:
+                reason = "arrived"
+        elif elapsed > time_limit:
+            reason = "timeout"
+        else:
+            command = pilot.command(np.array([x, y]), yaw, route, turning)
+            if command.turning and not turning:
+                best_alpha = abs(command.alpha_rad)
+            turning, remaining = command.turning, command.remaining_m
+            if remaining < best_remaining - limits.progress_m:
+                best_remaining, last_progress = remaining, elapsed
+            elif turning and abs(command.alpha_rad) < best_alpha - limits.progress_rad:
+                best_alpha, last_progress = abs(command.alpha_rad), elapsed
+            if elapsed - last_progress > limits.progress_window_s:
+                reason = "stuck"
+                continue
+            wheel_left, wheel_right = pilot.wheel_speeds(command)
+            recorder.run(substeps, np.where(left, wheel_left, wheel_right))
+            x, y, z, yaw, tilt = _pose(data.qpos, root)
+            _check(data, warnings0, x + y + z)
+            samples.append((data.time - t0, x, y, z, yaw))
+    if reason != "arrived":
+        _brake(recorder, world, data, substeps, settle_periods, limits.rest_speed_mps, samples, t0)
+    check_finite(world, data, warnings0)
+    meter = EnergyMeter(world.params, dt)
+    meter.add_block(recorder.torques[: recorder.count], recorder.speeds[: recorder.count])
+    trajectory = np.array(samples)
+    return LegResult(
+        ok=reason == "arrived",
+        reason=reason,
+        goal_m=goal,
+        times_s=trajectory[:, 0],
+        positions_m=trajectory[:, 1:4],
+        yaw_rad=trajectory[:, 4],
+        duration_s=float(data.time - t0),
+        energy=meter.report(),
+    )
+
+
+def _brake(recorder: _Recorder, world: RoverWorld, data: mujoco.MjData, substeps: int, periods: int,
+           rest_mps: float, samples: list, t0: float) -> None:
+    """Hold the wheel angles until the chassis is at rest or `periods` control periods pass."""
+    hold = data.qpos[world.wheel_qpos].copy()
+    root, velocity = world.root_qpos.start, world.root_qvel.start
+    for _ in range(periods):
+        recorder.run(substeps, hold_command(world, data, hold))
+        x, y, z, yaw, _ = _pose(data.qpos, root)
+        samples.append((data.time - t0, x, y, z, yaw))
+        vx, vy, vz = data.qvel[velocity : velocity + 3].tolist()
+        if math.sqrt(vx * vx + vy * vy + vz * vz) < rest_mps:
+            break
+
+
+def _check(data: mujoco.MjData, warnings0: int, probe: float) -> None:
+    """Cheap per-control-step divergence check: a finite pose and no new bad-acceleration reset."""
+    if not math.isfinite(probe) or data.warning[_BADQACC].number > warnings0:
+        raise SimulationDiverged(
+            f"the rover simulation diverged at t={data.time:.3f} s (non-finite state or bad acceleration); "
+            "lower PhysicsConfig.timestep_s or soften PhysicsConfig.solref"
+        )
+
+
+def hold_command(world: RoverWorld, data: mujoco.MjData, hold: np.ndarray) -> np.ndarray:
+    """`(4,)` wheel speed commands that pull the wheels back to the angles `hold`, rad/s."""
+    limit = world.params.max_wheel_speed_radps
+    return np.clip(-_HOLD_GAIN_PER_S * (data.qpos[world.wheel_qpos] - hold), -limit, limit)
+
+
+def check_finite(world: RoverWorld, data: mujoco.MjData, warnings0: int | None = None) -> None:
+    bad = warnings0 is not None and data.warning[_BADQACC].number > warnings0
+    if bad or not np.all(np.isfinite(data.qpos[world.root_qpos])):
+        raise SimulationDiverged(
+            f"the rover simulation diverged at t={data.time:.3f} s (non-finite state or bad acceleration); "
+            "lower PhysicsConfig.timestep_s or soften PhysicsConfig.solref"
+        )

@@ -1,0 +1,255 @@
+"""The MuJoCo world: a heightfield terrain and the skid-steer rover, built in code with `MjSpec`.
+
+`build_world(terrain, params, physics)` compiles one `mujoco.MjModel` holding the terrain
+(hfield geom, ground friction and contact softness set on the terrain side through its higher
+contact priority), the rover (`rover_sim.vehicle`), a named light ``"sun"`` and cameras ``"top"``
+(fixed, looking down on the sample grid) and ``"chase"`` (on the rover). Solver settings follow
+MuJoCo's tuning guide: `implicitfast`, elliptic cones, Newton, a 5 ms step. The model holds no
+per-run state: one `MjData` per run, or one state vector per run restored into a shared `MjData`
+(`RoverWorld.set_state`).
+
+Elements are looked up by name once, here; the drive loop uses the resulting addresses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from rover_sim.params import RoverParams
+from rover_sim.terrain import Terrain
+from rover_sim.vehicle import AXLE, CHASSIS, LEFT_WHEELS, ROOT_JOINT, WHEELS, add_rover
+
+__all__ = [
+    "AXLE", "CHASSIS", "LEFT_WHEELS", "ROOT_JOINT", "STATE_SPEC", "TERRAIN", "WHEELS",
+    "PhysicsConfig", "RoverWorld", "build_world",
+]
+
+TERRAIN = "terrain"
+STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # everything mj_step reads: bit-exact resume
+
+_TERRAIN_BITS = (1, 1)  # collision bits: the terrain touches every rover part (see rover_sim.vehicle)
+_SUN_DIRECTION = (0.3, 0.4, -1.0)
+_TOP_CAMERA_FOVY_DEG = 45.0
+_TOP_CAMERA_FILL = 1.15  # the top camera frames the sample grid with 15 % to spare
+_MIN_RELIEF_M = 1e-3  # MuJoCo needs a positive hfield elevation scale, even for flat ground
+_MAX_CELL_PER_RADIUS = 1.5  # coarser cells make a sphere wheel feel each facet as a bump
+
+
+@dataclass(frozen=True, kw_only=True)
+class PhysicsConfig:
+    """Solver settings.
+
+    Args:
+        timestep_s: physics step, seconds.
+        impratio: elliptic-cone friction-to-normal impedance ratio. 3 climbs 25-36 deg ramps and
+            holds a parked rover as 10 does, with steps about 30 % cheaper (measured); 1 lets the
+            wheels creep and stalls on a 25 deg ramp.
+        solref: contact `(time constant s, damping ratio)`; keep the time constant >= 2 timesteps.
+        solimp: contact impedance `(d0, dwidth, width m, midpoint, power)`. Starting at `d0 = 0`
+            makes a touching contact soft, stiffening over `width`: MuJoCo's convex friction
+            model can only start sliding by moving along the normal, and with stiff first touch
+            the sliding wheels of a skid-steer turn make the rover hop (measured: yaw rate
+            0.13 rad/s instead of 0.55 rad/s, normal forces at 3x the weight).
+        iterations: Newton iteration cap.
+        tolerance: solver tolerance.
+    """
+
+    timestep_s: float = 0.005
+    impratio: float = 3.0
+    solref: tuple[float, float] = (0.01, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.0, 0.95, 0.001, 0.5, 2.0)
+    iterations: int = 50
+    tolerance: float = 1e-8
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.timestep_s) and 0 < self.timestep_s <= 0.02):
+            raise ValueError(f"PhysicsConfig.timestep_s must be in (0, 0.02] s, got {self.timestep_s!r}")
+        if not (math.isfinite(self.impratio) and self.impratio >= 1):
+            raise ValueError(f"PhysicsConfig.impratio must be >= 1, got {self.impratio!r}")
+        if len(self.solref) != 2 or self.solref[0] < 2 * self.timestep_s or self.solref[1] <= 0:
+            raise ValueError(
+                f"PhysicsConfig.solref must be (time constant >= 2 * timestep_s = {2 * self.timestep_s} s, "
+                f"damping ratio > 0), got {self.solref!r}"
+            )
+        if len(self.solimp) != 5 or not (0 <= self.solimp[0] <= self.solimp[1] < 1 and self.solimp[2] > 0):
+            raise ValueError(
+                "PhysicsConfig.solimp must be (d0, dwidth, width, midpoint, power) with "
+                f"0 <= d0 <= dwidth < 1 and width > 0 metres, got {self.solimp!r}"
+            )
+        if not (isinstance(self.iterations, int) and self.iterations >= 1):
+            raise ValueError(f"PhysicsConfig.iterations must be an int >= 1, got {self.iterations!r}")
+        if not (self.tolerance > 0):
+            raise ValueError(f"PhysicsConfig.tolerance must be > 0, got {self.tolerance!r}")
+        # Tuples (not lists from a TOML file) keep the config hashable: worlds are cached by it.
+        object.__setattr__(self, "solref", tuple(float(v) for v in self.solref))
+        object.__setattr__(self, "solimp", tuple(float(v) for v in self.solimp))
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RoverWorld:
+    """A compiled world and the addresses of the elements the drive loop reads and writes.
+
+    Args:
+        model: the compiled model.
+        terrain: the heightfield it was built from.
+        params: the rover it holds.
+        physics: its solver settings.
+        root_qpos: slice of `qpos` with the chassis free joint `(x, y, z, qw, qx, qy, qz)`.
+        root_qvel: slice of `qvel` with the chassis free joint velocity.
+        wheel_qpos: slice of `qpos` with the four wheel joint angles (order `WHEELS`), rad.
+        wheel_qvel: slice of `qvel` with the four wheel joint speeds (order `WHEELS`), rad/s.
+        drive: slice of `ctrl` and `actuator_force` with the four drives (order `WHEELS`).
+        left: `(4,)` True for the left wheels.
+    """
+
+    model: mujoco.MjModel
+    terrain: Terrain
+    params: RoverParams
+    physics: PhysicsConfig
+    root_qpos: slice
+    root_qvel: slice
+    wheel_qpos: slice
+    wheel_qvel: slice
+    drive: slice
+    left: np.ndarray
+
+    @property
+    def timestep_s(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def new_data(self) -> mujoco.MjData:
+        """A fresh `MjData` for this model (rover at the model origin, not yet spawned)."""
+        return mujoco.MjData(self.model)
+
+    def get_state(self, data: mujoco.MjData) -> np.ndarray:
+        """`(n,)` integration state of `data`; restoring it resumes the simulation bit for bit."""
+        state = np.empty(mujoco.mj_stateSize(self.model, STATE_SPEC))
+        mujoco.mj_getState(self.model, data, state, STATE_SPEC)
+        return state
+
+    def set_state(self, data: mujoco.MjData, state: np.ndarray) -> None:
+        """Restore a state from `get_state` into `data` and recompute derived quantities."""
+        expected = mujoco.mj_stateSize(self.model, STATE_SPEC)
+        if np.shape(state) != (expected,):
+            raise ValueError(f"rover state must be ({expected},) from RoverWorld.get_state, got {np.shape(state)}")
+        mujoco.mj_setState(self.model, data, np.asarray(state, dtype=float), STATE_SPEC)
+        mujoco.mj_forward(self.model, data)
+
+
+def build_world(
+    terrain: Terrain, params: RoverParams | None = None, physics: PhysicsConfig | None = None
+) -> RoverWorld:
+    """Compile the terrain and the rover into one model (see module docstring).
+
+    Raises:
+        ValueError: terrain cells coarser than `1.5` wheel radii.
+    """
+    params = params or RoverParams()
+    physics = physics or PhysicsConfig()
+    if terrain.cell_m > _MAX_CELL_PER_RADIUS * params.wheel_radius_m:
+        raise ValueError(
+            f"terrain cells of {terrain.cell_m:.3f} m are coarser than {_MAX_CELL_PER_RADIUS} wheel radii "
+            f"({params.wheel_radius_m} m): wheels would bump over the facets; use TerrainConfig(cell_m <= "
+            f"{_MAX_CELL_PER_RADIUS * params.wheel_radius_m:.3f})"
+        )
+    spec = mujoco.MjSpec()
+    spec.modelname = "rover_on_terrain"
+    spec.compiler.degree = False  # joint ranges are given in radians (fovy stays in degrees)
+    _set_options(spec, physics)
+    _add_terrain(spec, terrain, physics)
+    _add_scene(spec, terrain)
+    add_rover(spec, params)
+    model = spec.compile()
+    return _bind(model, terrain, params, physics)
+
+
+def _set_options(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
+    spec.option.timestep = physics.timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = physics.impratio
+    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    spec.option.iterations = physics.iterations
+    spec.option.tolerance = physics.tolerance
+
+
+def _add_terrain(spec: mujoco.MjSpec, terrain: Terrain, physics: PhysicsConfig) -> None:
+    heights = terrain.heights_m
+    low = float(heights.min())
+    relief = max(float(heights.max()) - low, _MIN_RELIEF_M)
+    x0, x1, y0, y1 = terrain.extent_m
+    cx, cy = terrain.centre_m
+    # MjSpec hfield rows run bottom-to-top (row 0 at y_min), as Terrain's do: no flip.
+    spec.add_hfield(
+        name=TERRAIN,
+        size=[(x1 - x0) / 2, (y1 - y0) / 2, relief, terrain.config.base_m],
+        nrow=heights.shape[0],
+        ncol=heights.shape[1],
+        userdata=((heights - low) / relief).ravel(),
+    )
+    spec.add_material(name="ground", rgba=[0.62, 0.55, 0.45, 1.0], specular=0.1)
+    spec.worldbody.add_geom(
+        name=TERRAIN,
+        type=mujoco.mjtGeom.mjGEOM_HFIELD,
+        hfieldname=TERRAIN,
+        pos=[cx, cy, low],
+        material="ground",
+        friction=list(terrain.config.friction),
+        solref=list(physics.solref),
+        solimp=list(physics.solimp),
+        priority=1,  # the terrain's friction and softness win in every wheel-ground contact
+        condim=3,
+        contype=_TERRAIN_BITS[0],
+        conaffinity=_TERRAIN_BITS[1],
+    )
+
+
+def _add_scene(spec: mujoco.MjSpec, terrain: Terrain) -> None:
+    cx, cy = terrain.centre_m
+    top = float(terrain.heights_m.max())
+    direction = np.asarray(_SUN_DIRECTION) / np.linalg.norm(_SUN_DIRECTION)
+    spec.worldbody.add_light(
+        name="sun",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=[cx, cy, top + 20.0],
+        dir=direction,
+        diffuse=[0.8, 0.8, 0.75],
+        ambient=[0.25, 0.25, 0.25],
+        castshadow=True,
+    )
+    gx0, gx1, gy0, gy1 = terrain.grid_bounds_m
+    half = max(gx1 - gx0, gy1 - gy0) / 2 * _TOP_CAMERA_FILL
+    height = half / math.tan(math.radians(_TOP_CAMERA_FOVY_DEG / 2))
+    # A camera looks along its local -z with +y up: the identity orientation looks straight down.
+    spec.worldbody.add_camera(
+        name="top", pos=[(gx0 + gx1) / 2, (gy0 + gy1) / 2, top + height], fovy=_TOP_CAMERA_FOVY_DEG
+    )
+
+
+def _bind(model: mujoco.MjModel, terrain: Terrain, params: RoverParams, physics: PhysicsConfig) -> RoverWorld:
+    root = model.joint(ROOT_JOINT)
+    dofs = [int(model.joint(f"wheel_{w}").dofadr[0]) for w in WHEELS]
+    angles = [int(model.joint(f"wheel_{w}").qposadr[0]) for w in WHEELS]
+    drives = [int(model.actuator(f"drive_{w}").id) for w in WHEELS]
+    # Bodies and actuators were added in WHEELS order, so the addresses are contiguous: the drive
+    # loop can then use slice views instead of fancy-index copies.
+    assert dofs == list(range(dofs[0], dofs[0] + 4)) and angles == list(range(angles[0], angles[0] + 4))
+    assert drives == list(range(drives[0], drives[0] + 4))
+    qpos0 = int(root.qposadr[0])
+    dof0 = int(root.dofadr[0])
+    return RoverWorld(
+        model=model,
+        terrain=terrain,
+        params=params,
+        physics=physics,
+        root_qpos=slice(qpos0, qpos0 + 7),
+        root_qvel=slice(dof0, dof0 + 6),
+        wheel_qpos=slice(angles[0], angles[0] + 4),
+        wheel_qvel=slice(dofs[0], dofs[0] + 4),
+        drive=slice(drives[0], drives[0] + 4),
+        left=np.array([w in LEFT_WHEELS for w in WHEELS]),
+    )

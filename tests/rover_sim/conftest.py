@@ -1,0 +1,50 @@
+"""Shared fixtures of the rover_sim tests: worlds on analytic terrains in metres (1 m per unit)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from rover_sim.scale import WorldScale
+from rover_sim.terrain import sample_terrain
+from rover_sim.world import RoverWorld, build_world
+
+METRES = WorldScale(horizontal_m=1.0, vertical_m=1.0)
+BOUNDS = (-10.0, 10.0, -6.0, 6.0)  # the sample grid of the test terrains, metres
+ElevationFn = Callable[[np.ndarray], np.ndarray]
+
+
+def flat(xy: np.ndarray) -> np.ndarray:
+    return np.zeros(len(xy))
+
+
+def ramp(angle_deg: float, foot_x_m: float = -100.0) -> ElevationFn:
+    """A ramp rising along +x at `angle_deg`, flat below `foot_x_m`."""
+    rise = math.tan(math.radians(angle_deg))
+    return lambda xy: rise * np.maximum(xy[:, 0] - foot_x_m, 0.0)
+
+
+def step(height_m: float, at_x_m: float) -> ElevationFn:
+    """A wall of `height_m` across the field at `at_x_m` (a 3 cm tanh edge)."""
+    return lambda xy: height_m / 2 * (1 + np.tanh((xy[:, 0] - at_x_m) / 0.03))
+
+
+@pytest.fixture(scope="session")
+def make_world() -> Callable[[ElevationFn], RoverWorld]:
+    """Builds (and caches by elevation callable) a world over `BOUNDS`."""
+    cache: dict[ElevationFn, RoverWorld] = {}
+
+    def make(elevation: ElevationFn) -> RoverWorld:
+        if elevation not in cache:
+            cache[elevation] = build_world(sample_terrain(elevation, BOUNDS, METRES))
+        return cache[elevation]
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def flat_world(make_world) -> RoverWorld:
+    return make_world(flat)
