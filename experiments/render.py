@@ -1,0 +1,358 @@
+"""Render a stored run: `render_run_dir` (a ``costal run`` directory) and `render_campaign_run`.
+
+This is the glue between costal's stored results and `rover_sim.render`, which knows nothing of
+runs or learners. From a run it builds
+
+- the world: the surface's terrain through its `WorldScale`, sampled and compiled as the rover
+  mover does (`rover_sim.terrain.sample_terrain`, `rover_sim.world.build_world`, defaults);
+- the field the terrain is coloured by: the surface's true target on the sample grid;
+- the traversal: the stored legs (world frame) and the samples from the records;
+- the side panel's series: distance driven (``cum_path_m``), ``rmse_all``, energy, and a map.
+
+The default side panel (``samples``) shows the observed values at the points sampled so far and
+the RMSE curve: everything comes from the records. Run directories do not store the GP's
+per-step predictions, so the ``mean`` and ``var`` panels (and the still's optional GP-mean sheet)
+refit the learner from the recorded samples at every refit step with the run's fitting preset,
+warm-started as the loop does. That reproduces the loop's model (the refit RMSE is checked
+against the recorded ``rmse_all``; a gap over 5 % is reported) but costs about what the run's
+fits cost (Townsend, ``fast``: about a minute).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from costal.errors import CostalError, DataError, InputError
+
+PANELS = ("mean", "var", "samples", "none")
+CAMERAS = ("top", "oblique", "chase")
+_RMSE_CHECK = 0.05  # largest accepted relative gap between refit and recorded RMSE before a warning
+
+
+class RenderFailed(CostalError, RuntimeError):
+    """Rendering could not run (no GL backend, ffmpeg failure); the message says how to fix it."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class RenderOptions:
+    """Options of `render_run_dir` (and ``costal render``).
+
+    Args:
+        camera: camera of the video and, when given, of the still; None: the still shows ``top`` and
+            ``oblique`` side by side and the video uses ``oblique``.
+        width: width of one 3-D view, pixels (even for video).
+        height: height, pixels (even for video).
+        fps: video frames per second.
+        speedup: traversal seconds per video second.
+        duration: total video length, seconds; overrides `speedup`.
+        max_duration: longest video before `speedup` is compressed, seconds.
+        max_frames_per_leg: most frames any leg gets.
+        panel: side panel map: ``mean``, ``var`` (refit GP), ``samples`` (observed values) or ``none``.
+        panel_width: side panel width, pixels (even); None: two thirds of `height`.
+        gp_mean: draw the final GP mean as a translucent sheet in the still (refits the GP).
+        cmap: colour map of the target field.
+        progress: show a progress bar.
+    """
+
+    camera: str | None = None
+    width: int = 640
+    height: int = 480
+    fps: float = 30.0
+    speedup: float = 10.0
+    duration: float | None = None
+    max_duration: float = 30.0
+    max_frames_per_leg: int = 90
+    panel: str = "samples"
+    panel_width: int | None = None
+    gp_mean: bool = False
+    cmap: str = "viridis"
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        if self.camera is not None and self.camera not in CAMERAS:
+            raise InputError(f"camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
+        if self.panel not in PANELS:
+            raise InputError(f"panel must be one of {', '.join(PANELS)}, got {self.panel!r}")
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and 16 <= value <= 8192):
+                raise InputError(f"{name} must be an int in [16, 8192] pixels, got {value!r}")
+        if self.panel_width is not None and not (isinstance(self.panel_width, int) and self.panel_width >= 120):
+            raise InputError(f"panel_width must be None or an int >= 120 pixels, got {self.panel_width!r}")
+
+    @classmethod
+    def from_mapping(cls, options: Mapping[str, Any]) -> RenderOptions:
+        """Build from keyword options; None values are left at their defaults.
+
+        Raises:
+            InputError: an unknown option (the message lists the known ones) or a bad value.
+        """
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise InputError(f"unknown render option(s) {unknown}; known: {', '.join(sorted(known))}")
+        return cls(**{k: v for k, v in options.items() if v is not None})
+
+    @property
+    def panel_px(self) -> int:
+        """Side panel width, pixels (0 without a panel)."""
+        if self.panel == "none":
+            return 0
+        return self.panel_width or 2 * int(round(self.height / 3))
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RunView:
+    """One stored run, ready to draw (see module docstring)."""
+
+    surface: Any
+    records: pd.DataFrame
+    legs: list[np.ndarray]
+    fit: str | None
+    mover: str | None
+    label: str
+
+
+def render_run_dir(run_dir: str | Path, *, still: str | Path | None = None, video: str | Path | None = None,
+                   run: str | int | None = None, **options: Any) -> list[Path]:
+    """Render one run of a ``costal run`` directory.
+
+    Args:
+        run_dir: the directory ``costal run --out`` wrote.
+        still: PNG to write, or None.
+        video: MP4 to write, or None.
+        run: which run: its ``run_id`` (e.g. ``townsend/constrained:2/trial000``) or its index in
+            ``metrics.json``; None takes the first.
+        **options: `RenderOptions` fields.
+
+    Returns:
+        The files written.
+
+    Raises:
+        InputError: nothing to write, an unknown run or option.
+        DataError: an incomplete run directory.
+        RenderFailed: no GL backend or a video encoder failure (the message says what to install).
+    """
+    from costal.rundir import read_run_dir
+    from costal.surfaces import get_surface
+
+    if still is None and video is None:
+        raise InputError("nothing to render: give still='out.png' and/or video='out.mp4' (--still / --video)")
+    opts = RenderOptions.from_mapping(options)
+    records, metrics, trajectories, config = read_run_dir(Path(run_dir))
+    run_id = _select_run([m["run_id"] for m in metrics], run)
+    surface = get_surface(config["surface"], **config.get("surface_options", {}))
+    scale = config.get("world_scale")
+    if scale is not None:
+        from rover_sim.scale import WorldScale
+
+        if WorldScale(**scale) != surface.world_scale:
+            raise DataError(f"{run_dir} was run at world scale {scale}, but surface {surface.name!r} now defaults to "
+                            f"{surface.world_scale}; rendering needs the run's terrain")
+    rows = records[records["run_id"] == run_id].sort_values("step").reset_index(drop=True)
+    view = RunView(surface=surface, records=rows, legs=trajectories[run_id], fit=config.get("fit"),
+                   mover=config.get("mover"), label=run_id)
+    return render_view(view, still=still, video=video, options=opts)
+
+
+def render_campaign_run(*, records: pd.DataFrame, trajectories: pd.DataFrame, surface: Any, out_dir: Path,
+                        video: bool, still: bool, **options: Any) -> list[Path]:
+    """Render a campaign's stored run (the ``[render]`` hook of `experiments.render_hook`).
+
+    Args:
+        records: the run's tidy records (`costal.records.COLUMNS`).
+        trajectories: its long trajectory table (``leg, t_s, x_m, y_m, z_m``).
+        surface: the surface it ran on.
+        out_dir: folder for ``<surface>_<policy>_trialNNN.png`` / ``.mp4``.
+        video: write the video.
+        still: write the still.
+        **options: `RenderOptions` fields; the panel defaults to ``samples`` (the campaign's fitting
+            preset is not passed, so a refit could not match the run).
+    """
+    options.setdefault("panel", "samples")
+    opts = RenderOptions.from_mapping(options)
+    rows = records.sort_values("step").reset_index(drop=True)
+    legs = [group[["t_s", "x_m", "y_m", "z_m"]].to_numpy(dtype=float)
+            for _, group in trajectories.sort_values(["leg", "t_s"], kind="stable").groupby("leg", sort=True)]
+    first = rows.iloc[0]
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", f"{first['surface']}_{first['policy']}_trial{int(first['trial']):03d}")
+    out_dir = Path(out_dir)
+    view = RunView(surface=surface, records=rows, legs=legs, fit=None, mover=None, label=str(first["run_id"]))
+    return render_view(view, still=out_dir / f"{stem}.png" if still else None,
+                       video=out_dir / f"{stem}.mp4" if video else None, options=opts)
+
+
+def render_view(view: RunView, *, still: str | Path | None, video: str | Path | None,
+                options: RenderOptions, log: Callable[[str], None] | None = None) -> list[Path]:
+    """Render `view` (module docstring); the shared body of both entry points."""
+    from rover_sim.render import RenderError, RenderInputError
+
+    log = log or (lambda line: print(line, file=sys.stderr))
+    try:
+        return _render(view, still, video, options, log)
+    except RenderInputError as exc:
+        raise InputError(str(exc)) from exc
+    except RenderError as exc:
+        raise RenderFailed(str(exc)) from exc
+
+
+def _render(view: RunView, still: str | Path | None, video: str | Path | None, opts: RenderOptions,
+            log: Callable[[str], None]) -> list[Path]:
+    from rover_sim.render import (STILL, VIDEO, FieldMap, SceneConfig, SidePanel, VideoTiming,
+                                  build_scene, render_still, render_video, write_png)
+    from rover_sim.render.painter import OverlayStyle
+
+    surface, rows = view.surface, view.records
+    h = surface.world_scale.horizontal_m
+    world = _world(surface)
+    traversal, completed_rows = _traversal(view, world)
+    field = FieldMap.from_points(surface.points * h, surface.truth, label="target")
+    needs_fit = (video is not None and opts.panel in ("mean", "var")) or (still is not None and opts.gp_mean)
+    means = _refit(view, log) if needs_fit else None
+    written: list[Path] = []
+    if still is not None:
+        sheet = None if not opts.gp_mean else FieldMap.from_points(surface.points * h, means[0][-1], label="GP mean")
+        look = SceneConfig(cmap=opts.cmap, display_cells=192, texture_px=2048, geom_slices=24, geom_stacks=12)
+        scene = build_scene(world, field, sheet=sheet, config=look)
+        cameras = [opts.camera] if opts.camera else ["top", "oblique"]
+        image = render_still(scene, traversal, cameras=cameras, settings=STILL.with_size(opts.width, opts.height))
+        written.append(write_png(still, image))
+    if video is not None:
+        scene = build_scene(world, field, config=SceneConfig(cmap=opts.cmap))
+        panel = None
+        if opts.panel != "none":
+            data = _panel_data(view, traversal, completed_rows, field, means, opts.panel)
+            panel = SidePanel(data, opts.panel_px, opts.height, cmap=opts.cmap)
+        timing = VideoTiming(fps=opts.fps, speedup=opts.speedup, duration_s=opts.duration,
+                             max_duration_s=opts.max_duration, max_frames_per_leg=opts.max_frames_per_leg)
+        report = render_video(scene, traversal, video, camera=opts.camera or "oblique", timing=timing,
+                              settings=VIDEO.with_size(opts.width, opts.height), panel=panel,
+                              panel_width=opts.panel_px, style=OverlayStyle(), progress=opts.progress)
+        log(f"video: {report.frames} frames {report.size[0]}x{report.size[1]} in {report.seconds:.1f} s "
+            f"({report.frames / report.seconds:.1f} frames/s) -> {report.path}")
+        written.append(report.path)
+    return written
+
+
+def _select_run(run_ids: list[str], run: str | int | None) -> str:
+    if not run_ids:
+        raise DataError("the run directory holds no runs")
+    if run is None:
+        return run_ids[0]
+    if isinstance(run, int) or (isinstance(run, str) and run.isdigit()):
+        k = int(run)
+        if not 0 <= k < len(run_ids):
+            raise InputError(f"run index {k} is out of range: the directory holds {len(run_ids)} runs (0..{len(run_ids) - 1})")
+        return run_ids[k]
+    if run not in run_ids:
+        raise InputError(f"no run {run!r} in the directory; choose an index 0..{len(run_ids) - 1} or one of: "
+                         f"{', '.join(run_ids)}")
+    return run
+
+
+def _world(surface: Any) -> Any:
+    """The rover world of `surface` with the rover mover's defaults (costal.movers.rover)."""
+    from rover_sim.terrain import sample_terrain
+    from rover_sim.world import build_world
+
+    try:
+        return build_world(sample_terrain(surface.elevation_at, surface.bounds, surface.world_scale))
+    except ValueError as exc:
+        raise InputError(f"cannot build the rover world of {surface.name!r}: {exc}") from exc
+
+
+def _traversal(view: RunView, world: Any) -> tuple[Any, np.ndarray]:
+    """The traversal, and for each completed-leg count `c` the record row it ends at."""
+    from rover_sim.render import Traversal
+
+    rows, h = view.records, view.surface.world_scale.horizontal_m
+    is_leg = (rows["leg_reason"] != "start").to_numpy()
+    if is_leg.sum() != len(view.legs):
+        raise DataError(f"run {view.label}: {int(is_leg.sum())} legs in the records but {len(view.legs)} stored "
+                        "trajectories; the run directory is incomplete, rerun `costal run`")
+    if not view.legs:
+        raise DataError(f"run {view.label} never moved: there is no trajectory to render")
+    completed = np.cumsum(is_leg)
+    completed_rows = np.array([np.flatnonzero(completed == c)[-1] for c in range(len(view.legs) + 1)])
+    new = rows["new_sample"].to_numpy(dtype=bool)
+    legs = [np.asarray(leg, dtype=float) for leg in view.legs]
+    if view.mover in ("rover", "kinematic"):
+        on_chassis = view.mover == "rover"
+    else:  # unknown mover: the rover records its chassis centre, well above the ground
+        path = np.concatenate(legs)
+        clearance = path[:, 3] - world.terrain.height_at(path[:, 1:3])
+        on_chassis = bool(np.median(clearance) > 0.5 * (world.params.wheel_radius_m - world.params.axle_height_m))
+    traversal = Traversal(legs=tuple(legs), samples_xy_m=rows.loc[new, ["x1", "x2"]].to_numpy(dtype=float) * h,
+                          sample_legs=completed[new], z_is_chassis=on_chassis)
+    return traversal, completed_rows
+
+
+def _refit(view: RunView, log: Callable[[str], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Refit the GP at every refit row: `(means (R, N), vars (R, N), row index (R,))`."""
+    from models import PRESETS, GPLearner
+
+    if view.fit is None or view.fit not in PRESETS:
+        raise InputError(f"run {view.label}: its fitting preset is unknown ({view.fit!r}); use panel='samples' and "
+                         "no GP-mean sheet, or render from the `costal run` directory")
+    surface, rows = view.surface, view.records
+    learner, config = GPLearner(PRESETS[view.fit]), PRESETS[view.fit]
+    fit_rows = np.flatnonzero(np.isfinite(rows["rmse_all"].to_numpy(dtype=float)))
+    if fit_rows.size == 0:
+        raise DataError(f"run {view.label} has no model fit to show; use panel='samples'")
+    index, y_obs, new = (rows[c].to_numpy() for c in ("index", "y_obs", "new_sample"))
+    means, variances, hyper, gaps = [], [], None, []
+    for r in fit_rows:
+        taken = np.flatnonzero(new[: r + 1].astype(bool))
+        X = surface.points[index[taken].astype(int)][None]
+        fitted = learner.fit(X, y_obs[taken].astype(float)[None], init=hyper if config.warm_start else None)
+        hyper = fitted.hyperparameters
+        pred = fitted.predict(surface.points[None])
+        means.append(pred.mean[0])
+        variances.append(pred.var[0])
+        recorded = float(rows["rmse_all"].iloc[r])
+        gaps.append(abs(math.sqrt(float(np.mean((pred.mean[0] - surface.truth) ** 2))) - recorded) / max(recorded, 1e-12))
+    worst = max(gaps)
+    if worst > _RMSE_CHECK:
+        log(f"note: the refit GP's RMSE differs from the recorded one by up to {100 * worst:.1f} %; the panel "
+            "shows the refit (the run directory does not store the model's predictions)")
+    return np.array(means), np.array(variances), fit_rows
+
+
+def _panel_data(view: RunView, traversal: Any, completed_rows: np.ndarray, field: Any,
+                means: tuple[np.ndarray, np.ndarray, np.ndarray] | None, panel: str) -> Any:
+    from rover_sim.render import PanelData
+
+    rows = view.records.iloc[completed_rows]
+    energy = rows["cum_energy_J"].to_numpy(dtype=float)
+    maps, label, map_range = None, "observed samples", None
+    if panel in ("mean", "var") and means is not None:
+        grid, fit_rows = (means[0] if panel == "mean" else means[1]), means[2]
+        latest = np.searchsorted(fit_rows, completed_rows, side="right") - 1  # last refit at or before each count
+        shape = field.values.shape
+        stack = [np.full(shape, np.nan) if k < 0 else _on_grid(field, view, grid[k]) for k in latest]
+        maps = np.array(stack)
+        label = "GP mean" if panel == "mean" else "GP variance"
+        map_range = None if panel == "mean" else (0.0, float(np.nanmax(maps)) if np.isfinite(maps).any() else 1.0)
+    sampled = view.records["new_sample"].to_numpy(dtype=bool)
+    first = view.records.iloc[0]
+    return PanelData(bounds_m=field.bounds_m, distance_m=rows["cum_path_m"].to_numpy(dtype=float),
+                     rmse=rows["rmse_all"].to_numpy(dtype=float), samples_xy_m=traversal.samples_xy_m,
+                     sample_values=view.records.loc[sampled, "y_obs"].to_numpy(dtype=float),
+                     sample_legs=traversal.sample_legs, value_range=field.value_range, maps=maps, map_label=label,
+                     map_range=map_range, energy_J=energy if np.isfinite(energy).all() else None,
+                     title=f"{first['surface']}  {first['policy']}  trial {int(first['trial'])}")
+
+
+def _on_grid(field: Any, view: RunView, values: np.ndarray) -> np.ndarray:
+    from rover_sim.render import FieldMap
+
+    return FieldMap.from_points(view.surface.points * view.surface.world_scale.horizontal_m, values).values

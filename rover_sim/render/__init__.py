@@ -1,0 +1,64 @@
+"""Off-screen rendering of rover traversals: stills (PNG) and videos (H.264 MP4), headless.
+
+Rendering runs through MuJoCo's off-screen OpenGL backends, EGL by default. Importing this
+package sets ``MUJOCO_GL=egl`` unless it is already set (`os.environ.setdefault`); MuJoCo reads
+the variable when `mujoco` is first imported, and `rover_sim.render.backend` also honours it
+afterwards. For pure-software rendering without EGL, install ``libosmesa6`` and start Python with
+``MUJOCO_GL=osmesa``. A missing backend raises `GLBackendError` naming the packages to install;
+`probe_gl()` checks in a child process.
+
+Modules, one concept each: `backend` (GL context), `renderer` (context-managed off-screen
+renderer), `field` (gridded fields), `colormap`, `scene` (render model: coloured terrain, sun,
+cameras), `overlay` (geoms added to a scene), `pose` (rover poses from trajectories), `timeline`
+(traversal and frame schedule), `painter` (a traversal at a moment), `panel` (side panel),
+`still`, `video`, `campaign` (the campaign hook's entry). Names below load on first access
+(PEP 562); importing the package imports neither MuJoCo nor matplotlib.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before any `import mujoco` picks a backend (see backend)
+
+_LAZY = {
+    "RenderError": "rover_sim.render.errors",
+    "GLBackendError": "rover_sim.render.errors",
+    "RenderInputError": "rover_sim.render.errors",
+    "probe_gl": "rover_sim.render.backend",
+    "create_context": "rover_sim.render.backend",
+    "OffscreenRenderer": "rover_sim.render.renderer",
+    "RenderSettings": "rover_sim.render.renderer",
+    "VIDEO": "rover_sim.render.renderer",
+    "STILL": "rover_sim.render.renderer",
+    "FieldMap": "rover_sim.render.field",
+    "colorize": "rover_sim.render.colormap",
+    "SceneConfig": "rover_sim.render.scene",
+    "SceneModel": "rover_sim.render.scene",
+    "build_scene": "rover_sim.render.scene",
+    "CAMERAS": "rover_sim.render.scene",
+    "Traversal": "rover_sim.render.timeline",
+    "VideoTiming": "rover_sim.render.timeline",
+    "FrameSchedule": "rover_sim.render.timeline",
+    "frame_schedule": "rover_sim.render.timeline",
+    "OverlayStyle": "rover_sim.render.painter",
+    "TraversalPainter": "rover_sim.render.painter",
+    "PanelData": "rover_sim.render.panel",
+    "SidePanel": "rover_sim.render.panel",
+    "render_still": "rover_sim.render.still",
+    "write_png": "rover_sim.render.still",
+    "render_video": "rover_sim.render.video",
+    "VideoReport": "rover_sim.render.video",
+    "render_campaign_run": "rover_sim.render.campaign",
+}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'rover_sim.render' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)

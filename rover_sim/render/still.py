@@ -1,0 +1,71 @@
+"""Still images of a finished traversal: one view per camera, side by side, written as PNG."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from rover_sim.render.errors import RenderInputError
+from rover_sim.render.overlay import Layers
+from rover_sim.render.painter import OverlayStyle, TraversalPainter
+from rover_sim.render.renderer import STILL, OffscreenRenderer, RenderSettings
+from rover_sim.render.scene import CAMERAS, CHASE, SHEET_GROUP, TOP, SceneModel
+from rover_sim.render.timeline import Traversal
+
+DEFAULT_STILL_CAMERAS = ("top", "oblique")
+
+
+def render_still(scene: SceneModel, traversal: Traversal, *, cameras: Sequence[str] = DEFAULT_STILL_CAMERAS,
+                 settings: RenderSettings = STILL, style: OverlayStyle | None = None) -> np.ndarray:
+    """Render the end of `traversal`: the whole trail, every sample, start and end flags, the rover.
+
+    A GP-mean sheet, if the scene has one, shows in every view but the top-down one.
+
+    Args:
+        scene: the scene model (terrain coloured by the field, optional GP-mean sheet).
+        traversal: the run's motion.
+        cameras: one image per camera, left to right (``top``, ``oblique``, ``chase``).
+        settings: image size (per view) and effects; `STILL` has shadows and multisampling.
+        style: colours and sizes of the overlay.
+
+    Returns:
+        `(height, width * len(cameras), 3)` uint8 RGB.
+
+    Raises:
+        RenderInputError: an unknown camera or no camera.
+        GLBackendError: no GL context could be created.
+    """
+    cameras = list(cameras)
+    unknown = [c for c in cameras if c not in CAMERAS]
+    if not cameras or unknown:
+        raise RenderInputError(f"cameras must be a non-empty list of {CAMERAS}, got {cameras}")
+    painter = TraversalPainter(scene, traversal, style)
+    views = []
+    with OffscreenRenderer(scene.model, settings) as renderer:
+        for camera in cameras:
+            renderer.option.geomgroup[SHEET_GROUP] = camera != TOP  # a sheet seen from above hides the trail
+            mjv_scene = renderer.update(scene.data, camera)
+            scene.adjust(mjv_scene)
+            layers = Layers(mjv_scene)
+            painter.flags = camera != CHASE
+            painter.start(layers)
+            painter.finish(layers)
+            if camera == CHASE:
+                scene.set_chase(*painter.puppet.chase_camera())
+                renderer.update_camera(scene.data, camera)
+            views.append(renderer.render())
+    return np.concatenate(views, axis=1)
+
+
+def write_png(path: str | Path, image: np.ndarray) -> Path:
+    """Write `(h, w, 3)` uint8 `image` to `path` as PNG (folders created); returns the path."""
+    import imageio.v3 as iio
+
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise RenderInputError(f"still images are PNG: give a path ending in .png, got {str(path)!r}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    iio.imwrite(path, image)
+    return path

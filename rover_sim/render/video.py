@@ -1,0 +1,145 @@
+"""Traversal videos: the 3-D view with the trail growing, an optional side panel, H.264 MP4.
+
+Frames follow `rover_sim.render.timeline.frame_schedule`. Each frame poses the rover, appends the
+trail and samples reached since the previous frame (`rover_sim.render.overlay.Layers`), renders,
+and places the side panel (`panel(completed)`, an image the height of the view, cached by the
+caller per completed leg) to the right. Frames stream to ffmpeg (imageio-ffmpeg, libx264,
+yuv420p), which encodes in its own process while the next frame renders.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rover_sim.render.errors import RenderError, RenderInputError
+from rover_sim.render.overlay import Layers
+from rover_sim.render.painter import OverlayStyle, TraversalPainter
+from rover_sim.render.renderer import VIDEO, OffscreenRenderer, RenderSettings
+from rover_sim.render.scene import CAMERAS, CHASE, SceneModel
+from rover_sim.render.timeline import Traversal, VideoTiming, frame_schedule
+
+Panel = Callable[[int], np.ndarray]
+"""`completed legs -> (height, panel_width, 3)` uint8 image shown right of the 3-D view."""
+
+_QUALITY = 7  # imageio-ffmpeg quality scale 0-10; 7 keeps thin trails crisp at modest size
+
+
+@dataclass(frozen=True)
+class VideoReport:
+    """What `render_video` wrote.
+
+    Args:
+        path: the MP4 file.
+        frames: frames written.
+        size: `(width, height)` of a frame, pixels.
+        fps: frames per second.
+        seconds: wall time of the whole render, seconds.
+    """
+
+    path: Path
+    frames: int
+    size: tuple[int, int]
+    fps: float
+    seconds: float
+
+
+def render_video(scene: SceneModel, traversal: Traversal, path: str | Path, *, camera: str = "oblique",
+                 timing: VideoTiming | None = None, settings: RenderSettings = VIDEO, panel: Panel | None = None,
+                 panel_width: int = 0, style: OverlayStyle | None = None, progress: bool = False) -> VideoReport:
+    """Render `traversal` as an MP4 video (module docstring).
+
+    Args:
+        scene: the scene model.
+        traversal: the run's motion.
+        path: output file, ``.mp4``.
+        camera: ``oblique`` (overview), ``top`` or ``chase``.
+        timing: frame rate and time compression.
+        settings: size of the 3-D view and effects; `VIDEO` is the fast preset.
+        panel: side panel images, or None for the 3-D view alone.
+        panel_width: width of the panel images, pixels (required with `panel`).
+        style: colours and sizes of the overlay.
+        progress: show a tqdm progress bar.
+
+    Raises:
+        RenderInputError: a bad path, camera or size (H.264 needs even frame sizes).
+        GLBackendError: no GL context could be created.
+        RenderError: ffmpeg failed.
+    """
+    import imageio_ffmpeg
+
+    start = time.perf_counter()
+    path = Path(path)
+    if path.suffix.lower() != ".mp4":
+        raise RenderInputError(f"videos are MP4 (H.264): give a path ending in .mp4, got {str(path)!r}")
+    if camera not in CAMERAS:
+        raise RenderInputError(f"camera must be one of {CAMERAS}, got {camera!r}")
+    if (panel is None) != (panel_width == 0):
+        raise RenderInputError("give both panel and panel_width (> 0 pixels), or neither")
+    width, height = settings.width + panel_width, settings.height
+    if width % 2 or height % 2:
+        raise RenderInputError(
+            f"H.264 (yuv420p) needs even frame sizes, got {width} x {height} (view {settings.width} + panel "
+            f"{panel_width}); use an even --width, --height and panel width"
+        )
+    timing = timing or VideoTiming()
+    schedule = frame_schedule(traversal, timing)
+    painter = TraversalPainter(scene, traversal, style)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frame = np.zeros((height, width, 3), dtype=np.uint8)
+    view = frame[:, : settings.width]
+    writer = imageio_ffmpeg.write_frames(str(path), (width, height), fps=timing.fps, codec="libx264",
+                                         pix_fmt_out="yuv420p", quality=_QUALITY, macro_block_size=2,
+                                         ffmpeg_log_level="error")
+    bar = _progress(len(schedule), path.name) if progress else None
+    written = 0
+    ok = False
+    try:
+        writer.send(None)
+        with OffscreenRenderer(scene.model, settings) as renderer:
+            mjv_scene = renderer.update(scene.data, camera)
+            scene.adjust(mjv_scene)
+            layers = Layers(mjv_scene)
+            painter.flags = camera != CHASE
+            painter.start(layers)
+            for leg, t_s, completed in zip(schedule.leg, schedule.t_s, schedule.completed):
+                painter.draw(layers, int(leg), float(t_s), int(completed))
+                if camera == CHASE:
+                    scene.set_chase(*painter.puppet.chase_camera())
+                    renderer.update_camera(scene.data, camera)
+                renderer.render(out=view)
+                if panel is not None:
+                    frame[:, settings.width:] = _checked(panel(int(completed)), (height, panel_width, 3))
+                writer.send(frame)
+                written += 1
+                if bar is not None:
+                    bar.update(1)
+        writer.close()  # waits for ffmpeg to finish the file
+        ok = True
+    except (BrokenPipeError, OSError) as exc:
+        raise RenderError(f"ffmpeg could not write {path} ({exc}); check the folder is writable and that "
+                          "imageio-ffmpeg works (`costal doctor`)") from exc
+    finally:
+        if bar is not None:
+            bar.close()
+        if not ok:
+            writer.close()
+            path.unlink(missing_ok=True)  # never leave a truncated video behind
+    return VideoReport(path=path, frames=written, size=(width, height), fps=timing.fps,
+                       seconds=time.perf_counter() - start)
+
+
+def _checked(image: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
+    if image.shape != shape or image.dtype != np.uint8:
+        raise RenderInputError(f"the side panel must return {shape} uint8 images, got {image.shape} {image.dtype}")
+    return image
+
+
+def _progress(total: int, label: str):  # type: ignore[no-untyped-def]
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"render {label}", unit="frame", leave=False)
