@@ -25,21 +25,26 @@ from costal.costs.features import SAMPLES_PER_MOVE, RouteProfile, final_heading,
 from costal.errors import InputError
 from costal.movers.base import Leg
 from costal.surfaces.base import Surface
+from rover_sim.controller import ControllerConfig
 from rover_sim.params import GRAVITY_MPS2, RoverParams
+from rover_sim.terrain import TerrainConfig
 
-_CRUISE_FRACTION = 0.8  # cruise speed as a fraction of the rover's top speed
-_SCRUB_FRICTION = 0.6  # lateral friction while skidding, dimensionless (below the static 1.0)
+# Simulated turns cost about twice the ideal scrub estimate: the controller spins the wheels faster
+# than pure rotation needs (its skid factor), so they also slip lengthways, and pure-pursuit arcs
+# scrub too. Measured on held-out rover legs (lunar, parabola): a factor of 1.8-2.1.
+SKID_TURN_LOSS = 2.0  # dimensionless
 
 
 @dataclass(frozen=True, kw_only=True)
 class EnergyConstants:
-    """The constants of the terrain energy estimate, all SI."""
+    """The constants of the terrain energy estimate, all SI, from the rover's own settings."""
 
     mass_kg: float
     gravity: float
     rolling_resistance: float
     drivetrain_efficiency: float
     cruise_mps: float
+    turn_rate_radps: float
     wheel_radius_m: float
     gear_ratio: float
     torque_constant_NmpA: float
@@ -47,18 +52,44 @@ class EnergyConstants:
     wheelbase_m: float
     track_m: float
     idle_power_W: float
-    scrub_friction: float = _SCRUB_FRICTION
+    ground_friction: float
 
     @classmethod
-    def from_rover(cls, params: RoverParams | None = None) -> "EnergyConstants":
+    def from_rover(
+        cls,
+        params: RoverParams | None = None,
+        controller: ControllerConfig | None = None,
+        terrain: TerrainConfig | None = None,
+    ) -> "EnergyConstants":
         p = params or RoverParams()
+        c = controller or ControllerConfig()
+        t = terrain or TerrainConfig()
         return cls(
             mass_kg=p.total_mass_kg, gravity=GRAVITY_MPS2, rolling_resistance=p.rolling_resistance,
-            drivetrain_efficiency=p.drivetrain_efficiency, cruise_mps=_CRUISE_FRACTION * p.max_speed_mps,
-            wheel_radius_m=p.wheel_radius_m, gear_ratio=p.gear_ratio, torque_constant_NmpA=p.torque_constant_NmpA,
-            winding_resistance_ohm=p.winding_resistance_ohm, wheelbase_m=p.wheelbase_m, track_m=p.track_m,
-            idle_power_W=p.idle_power_W,
+            drivetrain_efficiency=p.drivetrain_efficiency, cruise_mps=c.cruise_speed_mps,
+            turn_rate_radps=c.turn_rate_radps, wheel_radius_m=p.wheel_radius_m, gear_ratio=p.gear_ratio,
+            torque_constant_NmpA=p.torque_constant_NmpA, winding_resistance_ohm=p.winding_resistance_ohm,
+            wheelbase_m=p.wheelbase_m, track_m=p.track_m, idle_power_W=p.idle_power_W,
+            ground_friction=float(t.friction[0]),
         )
+
+    def copper_W(self, wheel_force_N: np.ndarray) -> np.ndarray:
+        """Winding losses of four motors each delivering `wheel_force_N` at the rim, watts."""
+        current = np.abs(wheel_force_N) * self.wheel_radius_m / (self.gear_ratio * self.drivetrain_efficiency * self.torque_constant_NmpA)
+        return 4.0 * current**2 * self.winding_resistance_ohm
+
+    def turn_J_per_rad(self) -> float:
+        """Electrical energy of turning in place, per radian.
+
+        Each wheel carries `m g / 4` and slides sideways half a wheelbase from the turning
+        centre: the yaw moment of that friction, `mu m g b / 2`, is overcome by longitudinal wheel
+        forces `F = mu (m g / 4) b / w` at half the track. Work per radian is `mu m g b / 2`; the
+        motors supply it through the drivetrain and heat their windings at the turn rate.
+        """
+        force = self.ground_friction * self.mass_kg * self.gravity / 4.0 * self.wheelbase_m / self.track_m
+        work = self.ground_friction * self.mass_kg * self.gravity * self.wheelbase_m / 2.0
+        ideal = work / self.drivetrain_efficiency + float(self.copper_W(np.array(force))) / self.turn_rate_radps
+        return SKID_TURN_LOSS * ideal
 
 
 class TerrainEnergyCost:
@@ -80,12 +111,10 @@ class TerrainEnergyCost:
         k = self.k
         force = profile.tractive_force_N(k.mass_kg, k.gravity, k.rolling_resistance)
         work = np.sum(np.maximum(force, 0.0) * profile.segment_m, axis=1)
-        duration = profile.path_m / k.cruise_mps
-        # Motor current per wheel from the wheel torque; braking downhill also heats the windings.
-        current = np.abs(force) * k.wheel_radius_m / 4.0 / (k.gear_ratio * k.drivetrain_efficiency * k.torque_constant_NmpA)
-        copper = np.sum(4.0 * current**2 * k.winding_resistance_ohm * profile.segment_m / k.cruise_mps, axis=1)
-        turn = k.mass_kg * k.gravity * (k.scrub_friction * k.wheelbase_m / 2 + k.rolling_resistance * k.track_m / 2)
-        return work / k.drivetrain_efficiency + copper + turn * profile.turn_rad / k.drivetrain_efficiency + k.idle_power_W * duration
+        duration = profile.path_m / k.cruise_mps + profile.turn_rad / k.turn_rate_radps
+        # Each wheel carries a quarter of the force; braking downhill also heats the windings.
+        copper = np.sum(k.copper_W(force / 4.0) * profile.segment_m / k.cruise_mps, axis=1)
+        return work / k.drivetrain_efficiency + copper + k.turn_J_per_rad() * profile.turn_rad + k.idle_power_W * duration
 
     def update(self, leg: Leg) -> None:
         heading = final_heading(np.asarray(leg.trajectory))

@@ -107,10 +107,8 @@ class RouteEnergyCost:
     def predict(self, start_xy: np.ndarray, candidates: np.ndarray) -> np.ndarray:
         dist, _, _ = self.search_from(start_xy)
         nodes = [self.planner.nearest_node(c) for c in np.atleast_2d(candidates)]
-        k = self.energy.k
         turn = turn_angles(np.asarray(start_xy, dtype=float), np.atleast_2d(candidates), self.energy.heading)
-        scrub = k.mass_kg * k.gravity * (k.scrub_friction * k.wheelbase_m / 2 + k.rolling_resistance * k.track_m / 2)
-        return dist[nodes] + scrub * turn / k.drivetrain_efficiency
+        return dist[nodes] + self.energy.k.turn_J_per_rad() * turn
 
     def search_from(self, start_xy: np.ndarray):
         return self.planner.search(start_xy)
