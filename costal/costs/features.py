@@ -94,7 +94,12 @@ def turn_angles(start: np.ndarray, goals: np.ndarray, heading_rad: float | None)
 
 
 def final_heading(trajectory: np.ndarray, min_step_m: float = 1e-3) -> float | None:
-    """Heading of the last motion in a `(k, 4)` `(t, x, y, z)` trajectory, radians, or None."""
+    """Final heading of a `(k, 4)` `(t, x, y, z)` or `(k, 5)` `(..., yaw)` trajectory, or None.
+
+    The measured yaw wins; without it, the direction of the last motion.
+    """
+    if trajectory.ndim == 2 and trajectory.shape[0] >= 1 and trajectory.shape[1] >= 5:
+        return float(trajectory[-1, 4])
     if trajectory.shape[0] < 2:
         return None
     xy = trajectory[:, 1:3]

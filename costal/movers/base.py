@@ -30,7 +30,8 @@ class Leg:
         duration_s: time the leg took, seconds.
         ok: whether the goal was reached within tolerance.
         reason: ``"arrived"`` or why the leg ended early (``"stuck"``, ``"tilt"``, ...).
-        trajectory: `(k, 4)` samples of `(t_s, x_m, y_m, z_m)` in the world frame.
+        trajectory: `(k, 4)` samples of `(t_s, x_m, y_m, z_m)` in the world frame, or `(k, 5)`
+            with the heading `yaw_rad` as a fifth column where the mover knows it.
         energy_components: named energy terms in joules (documented by the mover).
     """
 

@@ -12,7 +12,8 @@ configuration (cached per process), keeps one saved rover state per run, and tur
   (`rover_sim.energy.ELECTRICAL_TERMS`, which sum to `energy_J`) plus two diagnostics that are
   not terms: `mechanical_positive_J` (wheel work, equal to `wheel_work_J`) and
   `mechanical_net_J` (positive plus braking work);
-- `trajectory`: `(k, 4)` `(t_s, x_m, y_m, z_m)` samples at the control rate, world frame.
+- `trajectory`: `(k, 5)` `(t_s, x_m, y_m, z_m, yaw_rad)` chassis samples at the control rate,
+  world frame (the renderer poses the rover with the yaw, cost models read the final heading).
 
 A request's `waypoints` (a planned route ending at the goal) replace the straight line as the
 path the controller follows. A run's first leg spawns the rover at `start_xy` facing the goal;
@@ -221,7 +222,7 @@ class RoverMover:
         components = energy.components()
         assert tuple(components) == ELECTRICAL_TERMS
         components.update(mechanical_positive_J=energy.mechanical_positive_J, mechanical_net_J=energy.mechanical_net_J)
-        trajectory = np.column_stack([result.times_s, result.positions_m])
+        trajectory = np.column_stack([result.times_s, result.positions_m, result.yaw_rad])
         return Leg(
             start_xy=self.scale.to_native_xy(result.start_m[:2]),
             goal_xy=np.asarray(request.goal_xy, dtype=float).copy(),

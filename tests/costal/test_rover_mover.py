@@ -64,7 +64,7 @@ def test_leg_reports_where_the_rover_stopped_and_components_sum() -> None:
     scale = surface.world_scale
     assert np.array_equal(second.start_xy, first.end_xy)  # continues exactly where it stopped
     for leg in (first, second):
-        assert leg.trajectory.shape[1] == 4 and np.all(np.diff(leg.trajectory[:, 0]) > 0)
+        assert leg.trajectory.shape[1] == 5 and np.all(np.diff(leg.trajectory[:, 0]) > 0)
         assert np.allclose(scale.to_world_xy(leg.end_xy), leg.trajectory[-1, 1:3])
         assert leg.planar_m == pytest.approx(float(np.hypot(*scale.to_world_xy(leg.end_xy - leg.start_xy))))
         terms = sum(leg.energy_components[k] for k in ELECTRICAL_TERMS)
