@@ -1,0 +1,162 @@
+"""The ``costal campaign`` and ``costal report`` subcommands (entry points ``costal.commands``).
+
+Usage::
+
+    costal campaign --preset paper --out runs/paper            # the paper's full campaign
+    costal campaign --preset quick --out runs/quick --mover kinematic
+    costal campaign my_campaign.toml --out runs/mine --workers 2
+    costal campaign --preset paper --out runs/paper --scheduler tcp://HEAD:8786   # Dask cluster
+    costal campaign --preset paper --out runs/paper            # again: resumes, skips stored runs
+    costal report runs/paper                                   # tables and figures -> runs/paper/report
+
+This module imports nothing heavy: the ``costal`` parser loads it just to list commands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from costal.errors import InputError
+
+
+def add_campaign_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add ``costal campaign``."""
+    p = subparsers.add_parser(
+        "campaign", help="run surfaces x policies x trials into a resumable result store",
+        description="Run a campaign (surfaces x policies x paired trials) into DIR. Rerunning the same "
+                    "command resumes it: stored runs are skipped, missing or corrupt ones rerun.",
+    )
+    p.add_argument("config", nargs="?", help="campaign TOML file (or use --preset)")
+    p.add_argument("--preset", help="a shipped campaign (paper, quick) or a path to a TOML file")
+    p.add_argument("--out", required=True, help="campaign directory (created; resumed when it holds the same campaign)")
+    p.add_argument("--mover", help="override the mover: kinematic or rover")
+    p.add_argument("--trials", type=int, help="override the number of paired trials")
+    p.add_argument("--surfaces", help="override the surfaces, comma-separated (e.g. townsend,lunar)")
+    p.add_argument("--policies", help="override the policies, comma-separated (e.g. constrained:2,normalized)")
+    p.add_argument("--seed", type=int, help="override the campaign seed")
+    p.add_argument("--budget", type=int, help="override the active-learning iterations per run")
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per core; 0: in this process)")
+    p.add_argument("--scheduler", help="run on a Dask distributed cluster at ADDRESS (tcp://host:8786 or a scheduler file)")
+    p.add_argument("--force", action="store_true", help="discard what DIR holds and start over")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-render", action="store_true", help="skip the [render] request (it never changes results)")
+    p.add_argument("--dry-run", action="store_true", help="validate and show the plan; run nothing")
+    p.set_defaults(handler=cmd_campaign)
+
+
+def add_report_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add ``costal report``."""
+    p = subparsers.add_parser(
+        "report", help="tables and figures of a stored campaign",
+        description="Write Tables IV-VI (Markdown and CSV) and Figures 3-9 (PNG) from a campaign "
+                    "directory's stored results only.",
+    )
+    p.add_argument("dir", help="campaign directory written by `costal campaign`")
+    p.add_argument("--out", help="report directory (default DIR/report)")
+    p.add_argument("--paths-surface", help="surface of the paths figure (Fig. 8; default: the first)")
+    p.add_argument("--paths-trial", type=int, default=0, help="trial of the paths figure (default 0)")
+    p.set_defaults(handler=cmd_report)
+
+
+def _split(text: str | None) -> list[str] | None:
+    if text is None:
+        return None
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise InputError(f"expected a comma-separated list, got {text!r}")
+    return items
+
+
+def load_from_args(args: argparse.Namespace):  # -> CampaignConfig
+    """The campaign named by CONFIG or --preset, with the command-line overrides applied."""
+    from experiments.loading import load_campaign, preset_names
+
+    if (args.config is None) == (args.preset is None):
+        raise InputError(
+            "give exactly one of CONFIG.toml or --preset NAME "
+            f"(presets: {', '.join(preset_names())})"
+        )
+    config = load_campaign(args.config if args.config is not None else args.preset)
+    return config.with_overrides(
+        trials=args.trials, surfaces=_split(args.surfaces), policies=_split(args.policies),
+        mover=args.mover, seed=args.seed, budget=args.budget,
+    )
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    """Handler of ``costal campaign``: 0 when every run is stored without error, else 1."""
+    from experiments.campaign import run_campaign
+    from experiments.executors import make_executor
+
+    if args.workers is not None and args.workers < 0:
+        raise InputError(f"--workers must be >= 0 (0 runs in this process), got {args.workers}")
+    config = load_from_args(args)
+    if args.no_render and config.render is not None:
+        config = replace(config, render=None)
+    if args.dry_run:
+        return _dry_run(config, Path(args.out))
+    executor = make_executor(workers=args.workers, scheduler=args.scheduler)
+    summary = run_campaign(config, args.out, executor=executor, force=args.force, progress=not args.no_progress)
+    print(f"{summary.out}: {summary.ok + summary.failed}/{summary.total} runs stored "
+          f"({summary.ran} run now, {summary.skipped} already stored), {summary.failed} failed, "
+          f"{summary.errors} lost to unit errors; {summary.wall_s:.1f} s")
+    for line in summary.failures[:20]:
+        print(f"  {line}", file=sys.stderr)
+    if summary.errors:
+        print("rerun the same command to retry the units that failed", file=sys.stderr)
+    return 0 if summary.complete and not summary.failed else 1
+
+
+def _dry_run(config, out: Path) -> int:
+    from experiments.preflight import prepare
+    from experiments.units import plan_units
+
+    prepared = prepare(config, out)
+    units = plan_units(config)
+    print(f"campaign {config.name!r}: {len(config.surfaces)} surface(s) x {len(config.policies)} policies x "
+          f"{config.trials} trial(s) = {config.run_count} runs in {len(units)} unit(s); fingerprint {prepared.fingerprint[:12]}")
+    for name, info in prepared.surfaces.items():
+        print(f"  {name}: {info['size']} points, budget {info['budget']}")
+    print(f"  mover {config.mover.name}, fit {config.fit.preset} {config.fit.overrides or ''}".rstrip())
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Handler of ``costal report``."""
+    from experiments.report import write_report
+
+    written = write_report(Path(args.dir), out=None if args.out is None else Path(args.out),
+                           paths_surface=args.paths_surface, paths_trial=args.paths_trial)
+    for path in written:
+        print(path)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m experiments campaign|report ...``: the same commands without the entry points.
+
+    Useful before the package is installed (entry points are registered on install) and for
+    launching campaigns from job scripts. Errors print as ``costal`` prints them.
+    """
+    from costal.cli import EXIT_USAGE, _one_line
+    from costal.errors import CostalError
+
+    parser = argparse.ArgumentParser(prog="python -m experiments", description="costal campaigns and reports")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    add_campaign_parser(sub)
+    add_report_parser(sub)
+    args = parser.parse_args(argv)
+    if not hasattr(args, "handler"):
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        return int(args.handler(args) or 0)
+    except CostalError as exc:
+        print(f"costal: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("costal: interrupted; rerun the same command to resume", file=sys.stderr)
+        return 130

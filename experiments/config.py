@@ -1,0 +1,345 @@
+"""Campaign configuration: what a campaign runs, resolved and frozen.
+
+A `CampaignConfig` is the product surfaces x policies x trials (Section III-E: 3 surfaces x the
+8 policies of Table III x 10 trials) plus everything else that shapes a result: the campaign
+seed, the mover, the loop budget and initial walk, compatibility flags and the learner's fit
+options. `resolved()` is the JSON form saved in a campaign directory; `fingerprint()` hashes the
+part that determines results (see `fingerprint`), so a directory holding a different campaign
+is recognised and refused.
+
+Execution settings (workers, scheduler, progress) are deliberately not part of the
+configuration: they never change results (see `experiments.units`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+from costal.errors import InputError
+from costal.initialisation import WalkConfig
+
+DEFAULT_CHUNK_TRIALS = 2
+"""Trials per work unit when a campaign does not say: 2 trials x 8 policies = 16 runs a batch."""
+
+_SLUG = re.compile(r"[^A-Za-z0-9._-]+")
+OptionValue = str | int | float | bool
+
+
+def slug(text: str) -> str:
+    """A file-name-safe form of a policy or surface spec: ``constrained:2`` -> ``constrained-2``."""
+    return _SLUG.sub("-", text).strip("-") or "unnamed"
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SurfaceSpec:
+    """One surface of a campaign: a registry name (or ``module:callable``) and its options.
+
+    Args:
+        name: passed to `costal.surfaces.get_surface`.
+        options: keyword options of the surface factory, e.g. ``lamp=`` / ``dem=`` paths for
+            ``lunar`` (else ``$COSTAL_LUNAR_DIR``).
+    """
+
+    name: str
+    options: dict[str, OptionValue] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise InputError(f"a surface name must be a non-empty string, got {self.name!r}")
+        object.__setattr__(self, "options", dict(self.options))
+
+
+@dataclass(frozen=True, kw_only=True)
+class MoverSpec:
+    """The mover every run drives with: ``kinematic`` or ``rover``, and its options."""
+
+    name: str = "kinematic"
+    options: dict[str, OptionValue] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise InputError(f"a mover name must be a non-empty string, got {self.name!r}")
+        object.__setattr__(self, "options", dict(self.options))
+
+
+@dataclass(frozen=True, kw_only=True)
+class FitSpec:
+    """The learner's fit options: a `models.PRESETS` name plus `FitConfig` field overrides.
+
+    Args:
+        preset: ``paper`` (the paper's learner) or ``fast``.
+        overrides: `models.FitConfig` fields to replace, e.g. ``{"iterations": 10}``.
+    """
+
+    preset: str = "paper"
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "overrides", dict(self.overrides))
+        self.config()  # validate now, with the error that says how to fix it
+
+    def config(self):  # -> models.FitConfig (models imports torch: only when asked)
+        """The resolved `models.FitConfig`.
+
+        Raises:
+            InputError: unknown preset, unknown field or a value `FitConfig` rejects.
+        """
+        from models import PRESETS, FitConfig, ModelInputError
+
+        if self.preset not in PRESETS:
+            raise InputError(f"[fit] preset {self.preset!r} is unknown; choose one of: {', '.join(sorted(PRESETS))}")
+        valid = [f.name for f in fields(FitConfig)]
+        unknown = sorted(set(self.overrides) - set(valid))
+        if unknown:
+            raise InputError(f"[fit] has unknown keys {unknown}; valid keys: preset, {', '.join(valid)}")
+        try:
+            return replace(PRESETS[self.preset], **self.overrides)
+        except ModelInputError as exc:
+            raise InputError(f"[fit]: {exc}") from None
+
+
+@dataclass(frozen=True, kw_only=True)
+class RenderSpec:
+    """A request for one traversal video and one still after the campaign (rendered later).
+
+    Rendering does not change results, so it is left out of the fingerprint. When no renderer
+    is installed the request is logged and skipped (see `experiments.render_hook`).
+
+    Args:
+        enabled: whether to render at all.
+        surface: which surface (default: the campaign's first).
+        policy: which policy (default: the campaign's first).
+        trial: which trial.
+        video: write a traversal video.
+        still: write a still image.
+    """
+
+    enabled: bool = True
+    surface: str | None = None
+    policy: str | None = None
+    trial: int = 0
+    video: bool = True
+    still: bool = True
+
+
+def check_values(values: Mapping[str, Any]) -> list[str]:
+    """Every problem with the campaign values present in `values` (absent keys are skipped).
+
+    Keys: ``seed``, ``trials``, ``chunk_trials``, ``budget``, ``surfaces`` (names),
+    ``policies``, ``compat``, ``mover`` (name), ``render`` (a `RenderSpec`). Shared by
+    `CampaignConfig` and the TOML loader, so a campaign file's problems are all reported at once.
+    """
+    from costal.compat import Compat
+    from costal.movers import MOVERS
+    from costal.policies import make_policy
+
+    problems: list[str] = []
+    for name, low in (("seed", 0), ("trials", 1), ("chunk_trials", 1)):
+        if name in values and (not _is_int(values[name]) or values[name] < low):
+            problems.append(f"{name} must be a whole number >= {low}, got {values[name]!r}")
+    budget = values.get("budget")
+    if budget is not None and (not _is_int(budget) or budget < 1):
+        problems.append(f"budget must be a whole number >= 1 (or left out for N / 4), got {budget!r}")
+    names = list(values.get("surfaces", ()))
+    if "surfaces" in values and not names:
+        problems.append("at least one surface is needed, e.g. [surfaces.townsend]")
+    for dup in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(f"surface {dup!r} is listed more than once")
+    policies = list(values.get("policies", ()))
+    if "policies" in values and not policies:
+        problems.append('at least one policy is needed, e.g. policies = ["constrained:2"]')
+    for dup in sorted({p for p in policies if policies.count(p) > 1}):
+        problems.append(f"policy {dup!r} is listed more than once")
+    slugs = [slug(p) for p in policies]
+    for dup in sorted({s for s in slugs if slugs.count(s) > 1}):
+        problems.append(f"policies {[p for p in policies if slug(p) == dup]} would share the file name {dup!r}")
+    compat = Compat()
+    try:
+        compat = Compat.parse(list(values.get("compat", ())))
+    except InputError as exc:
+        problems.append(str(exc))
+    for spec in policies:
+        try:
+            make_policy(spec, compat)
+        except InputError as exc:
+            problems.append(str(exc))
+    if "mover" in values and values["mover"] not in MOVERS:
+        problems.append(f"unknown mover {values['mover']!r}; choose one of: {', '.join(MOVERS.names())}")
+    render = values.get("render")
+    if render is not None:
+        if render.surface is not None and "surfaces" in values and render.surface not in names:
+            problems.append(f"[render] surface {render.surface!r} is not one of the campaign's surfaces {names}")
+        if render.policy is not None and "policies" in values and render.policy not in policies:
+            problems.append(f"[render] policy {render.policy!r} is not one of the campaign's policies {policies}")
+        trials = values.get("trials")
+        if _is_int(trials) and not (_is_int(render.trial) and 0 <= render.trial < trials):
+            problems.append(f"[render] trial must be in 0..{trials - 1}, got {render.trial!r}")
+    return problems
+
+
+@dataclass(frozen=True, kw_only=True)
+class CampaignConfig:
+    """Everything that determines a campaign's results.
+
+    Args:
+        name: a label (not part of the fingerprint).
+        description: free text (not part of the fingerprint).
+        seed: campaign seed; trial `t` of surface `s` draws from `(seed, s, t)` (`costal.seeding`).
+        trials: paired trials per policy and surface.
+        chunk_trials: trials per work unit; a unit runs `chunk_trials x len(policies)` runs as
+            one lockstep batch. Part of the fingerprint: batch composition is kept fixed so
+            results never depend on the executor.
+        surfaces: the surfaces, in order.
+        policies: policy specs (`costal.policies.make_policy`), in order.
+        mover: how legs are driven.
+        budget: active-learning iterations; None = each surface's `int(N / 4)`.
+        walk: the initial random walk.
+        compat: reference-script behaviours (`costal.compat.Compat` names).
+        fit: learner fit options.
+        render: an optional render request (see `RenderSpec`).
+    """
+
+    name: str = "campaign"
+    description: str = ""
+    seed: int = 0
+    trials: int
+    chunk_trials: int = DEFAULT_CHUNK_TRIALS
+    surfaces: tuple[SurfaceSpec, ...]
+    policies: tuple[str, ...]
+    mover: MoverSpec = field(default_factory=MoverSpec)
+    budget: int | None = None
+    walk: WalkConfig = field(default_factory=WalkConfig)
+    compat: tuple[str, ...] = ()
+    fit: FitSpec = field(default_factory=FitSpec)
+    render: RenderSpec | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "surfaces", tuple(self.surfaces))
+        object.__setattr__(self, "policies", tuple(p.strip() for p in self.policies))
+        problems = self._problems()
+        if problems:
+            raise InputError("invalid campaign configuration:\n" + "\n".join(f"  - {p}" for p in problems))
+        from costal.compat import Compat
+
+        object.__setattr__(self, "compat", tuple(Compat.parse(list(self.compat)).names()))
+
+    def _problems(self) -> list[str]:
+        return check_values({
+            "seed": self.seed, "trials": self.trials, "chunk_trials": self.chunk_trials, "budget": self.budget,
+            "surfaces": [s.name for s in self.surfaces], "policies": list(self.policies), "compat": list(self.compat),
+            "mover": self.mover.name, "render": self.render,
+        })
+
+    # -- derived views -------------------------------------------------------------------
+
+    def surface(self, name: str) -> SurfaceSpec:
+        """The spec of surface `name`."""
+        for spec in self.surfaces:
+            if spec.name == name:
+                return spec
+        raise InputError(f"surface {name!r} is not in this campaign; it has {[s.name for s in self.surfaces]}")
+
+    def loop_config(self):  # -> costal.loop.LoopConfig
+        """The `costal.loop.LoopConfig` every unit runs with."""
+        from costal.compat import Compat
+        from costal.loop import LoopConfig
+
+        return LoopConfig(budget=self.budget, walk=self.walk, compat=Compat.parse(list(self.compat)), fit=self.fit.config())
+
+    @property
+    def run_count(self) -> int:
+        """Runs in the whole campaign: surfaces x policies x trials."""
+        return len(self.surfaces) * len(self.policies) * self.trials
+
+    def with_overrides(
+        self,
+        *,
+        trials: int | None = None,
+        surfaces: Sequence[str] | None = None,
+        policies: Sequence[str] | None = None,
+        mover: str | None = None,
+        seed: int | None = None,
+        budget: int | None = None,
+    ) -> "CampaignConfig":
+        """This campaign with command-line overrides applied (None keeps the value).
+
+        Surfaces named in `surfaces` keep their options from this configuration. A `mover`
+        that differs from the configured one drops the configured mover's options (they belong
+        to the other mover).
+        """
+        changes: dict[str, Any] = {}
+        if trials is not None:
+            changes["trials"] = trials
+        if surfaces is not None:
+            known = {s.name: s for s in self.surfaces}
+            changes["surfaces"] = tuple(known.get(n, SurfaceSpec(name=n)) for n in surfaces)
+        if policies is not None:
+            changes["policies"] = tuple(policies)
+        if mover is not None and mover != self.mover.name:
+            changes["mover"] = MoverSpec(name=mover)
+        if seed is not None:
+            changes["seed"] = seed
+        if budget is not None:
+            changes["budget"] = budget
+        render = self.render
+        if render is not None and ("surfaces" in changes or "policies" in changes or "trials" in changes):
+            # The render request follows the campaign: drop choices the overrides removed.
+            names = [s.name for s in changes.get("surfaces", self.surfaces)]
+            pols = changes.get("policies", self.policies)
+            render = replace(
+                render,
+                surface=render.surface if render.surface in names else None,
+                policy=render.policy if render.policy in pols else None,
+                trial=render.trial if render.trial < changes.get("trials", self.trials) else 0,
+            )
+            changes["render"] = render
+        return replace(self, **changes)
+
+    def resolved(self) -> dict[str, Any]:
+        """The JSON-ready resolved configuration (saved as ``campaign.json``'s ``config``)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "trials": self.trials,
+            "chunk_trials": self.chunk_trials,
+            "surfaces": [{"name": s.name, "options": dict(s.options)} for s in self.surfaces],
+            "policies": list(self.policies),
+            "mover": {"name": self.mover.name, "options": dict(self.mover.options)},
+            "budget": self.budget,
+            "walk": asdict(self.walk),
+            "compat": list(self.compat),
+            "fit": {"preset": self.fit.preset, "overrides": dict(self.fit.overrides), "resolved": asdict(self.fit.config())},
+            "render": None if self.render is None else asdict(self.render),
+        }
+
+    def fingerprint(self, surface_digests: Mapping[str, str]) -> str:
+        """sha256 of what determines results.
+
+        Included: seed, trials, chunking, surfaces (by name and content digest, so a lunar
+        window read from another path but holding the same data is the same campaign),
+        policies, mover and its options, budget, walk, compat and the resolved `FitConfig`.
+        Left out: name, description, the render request and surface file paths.
+
+        Args:
+            surface_digests: `experiments.surfaces.surface_digest` of each surface by name.
+        """
+        missing = [s.name for s in self.surfaces if s.name not in surface_digests]
+        if missing:
+            raise InputError(f"no content digest for surfaces {missing}")
+        core = self.resolved()
+        for key in ("name", "description", "render"):
+            core.pop(key)
+        core["fit"] = core["fit"]["resolved"]
+        core["surfaces"] = [[s.name, surface_digests[s.name]] for s in self.surfaces]
+        text = json.dumps(core, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()

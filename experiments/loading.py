@@ -1,0 +1,221 @@
+"""Campaign files: TOML read with `tomllib`, checked against a schema, every problem at once.
+
+A campaign file (shipped presets live in ``experiments/presets/``)::
+
+    name = "paper"
+    seed = 0
+    trials = 10
+    chunk_trials = 2                  # trials per work unit (one lockstep batch per unit)
+    policies = ["constrained:1", "normalized", "conventional"]
+    budget = 110                      # optional; default N / 4 per surface
+    compat = ["sqrt-horizon"]         # optional reference-script behaviours
+
+    [surfaces.townsend]               # one table per surface, in order; options as keys
+    [surfaces.lunar]
+    lamp = "data/Shoemaker_250mLAMP-OnOffRatio.tif"   # relative to this file; else $COSTAL_LUNAR_DIR
+
+    [mover]                           # or: mover = "kinematic"
+    name = "rover"                    # other keys are the mover's options
+
+    [walk]                            # optional: steps, radius_dx, script_walk
+    [fit]                             # preset plus any models.FitConfig field
+    preset = "paper"
+    iterations = 10
+
+    [render]                          # optional: one video and one still after the campaign
+    surface = "townsend"
+    policy = "constrained:1"
+
+Unknown keys, wrong types and a malformed or truncated file raise one `InputError` listing every
+problem and the valid keys, before anything runs.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from costal.errors import InputError
+from costal.initialisation import WalkConfig
+from experiments.config import CampaignConfig, FitSpec, MoverSpec, RenderSpec, SurfaceSpec, check_values
+
+PRESET_PACKAGE = "experiments.presets"
+PATH_OPTIONS = ("lamp", "dem", "target")
+"""Surface options holding file paths; relative ones are read relative to the campaign file."""
+
+_TOP: dict[str, tuple[type | tuple[type, ...], str]] = {
+    "name": (str, "a string"),
+    "description": (str, "a string"),
+    "seed": (int, "a whole number"),
+    "trials": (int, "a whole number"),
+    "chunk_trials": (int, "a whole number"),
+    "policies": (list, "a list of policy specs"),
+    "surfaces": (dict, "a table of surface tables, e.g. [surfaces.townsend]"),
+    "mover": ((str, dict), 'a mover name or a [mover] table with name = "..."'),
+    "budget": (int, "a whole number"),
+    "walk": (dict, "a [walk] table"),
+    "compat": (list, "a list of compatibility names"),
+    "fit": (dict, "a [fit] table"),
+    "render": (dict, "a [render] table"),
+}
+_REQUIRED = ("trials", "surfaces", "policies")
+_WALK_TYPES: dict[str, tuple[type, ...]] = {"steps": (int,), "radius_dx": (int, float), "script_walk": (bool,)}
+_RENDER_TYPES: dict[str, tuple[type, ...]] = {
+    "enabled": (bool,), "surface": (str,), "policy": (str,), "trial": (int,), "video": (bool,), "still": (bool,),
+}
+_SCALAR = (str, int, float, bool)
+
+
+def preset_names() -> list[str]:
+    """Names of the presets shipped in ``experiments/presets``."""
+    return sorted(p.name[: -len(".toml")] for p in resources.files(PRESET_PACKAGE).iterdir() if p.name.endswith(".toml"))
+
+
+def load_campaign(source: str | Path) -> CampaignConfig:
+    """A campaign from a preset name (``paper``, ``quick``) or a path to a TOML file.
+
+    Raises:
+        InputError: unknown preset or missing file (listing the presets), unreadable or
+            malformed TOML, or any schema problem (all listed together).
+    """
+    text, label, base = _read_source(source)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{label} is not valid TOML ({exc}); fix the file (is it truncated?) and retry") from None
+    return campaign_from_mapping(data, label=label, base_dir=base)
+
+
+def _read_source(source: str | Path) -> tuple[str, str, Path | None]:
+    name = str(source)
+    if name in preset_names():
+        return resources.files(PRESET_PACKAGE).joinpath(f"{name}.toml").read_text("utf-8"), f"preset {name!r}", None
+    path = Path(name).expanduser()
+    if not path.suffix and not path.exists():
+        raise InputError(f"unknown preset {name!r}; choose one of: {', '.join(preset_names())}, or give a path to a .toml file")
+    try:
+        return path.read_text("utf-8"), str(path), path.resolve().parent
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read campaign file {path}: {exc}; presets: {', '.join(preset_names())}") from None
+
+
+def campaign_from_mapping(data: dict[str, Any], *, label: str = "campaign", base_dir: Path | None = None) -> CampaignConfig:
+    """A campaign from parsed TOML (see the module docstring for the schema).
+
+    Args:
+        data: the parsed document.
+        label: names the source in error messages.
+        base_dir: relative surface file paths are resolved against it (None: the working directory).
+
+    Raises:
+        InputError: listing every problem found and the valid keys.
+    """
+    problems: list[str] = []
+    unknown = sorted(set(data) - set(_TOP))
+    if unknown:
+        problems.append(f"unknown keys {unknown}; valid top-level keys: {', '.join(_TOP)}")
+    for key in _REQUIRED:
+        if key not in data:
+            problems.append(f"{key!r} is required")
+    good: dict[str, Any] = {}
+    for key, (kind, meaning) in _TOP.items():
+        if key not in data:
+            continue
+        value = data[key]
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            problems.append(f"{key} must be {meaning}, got {type(value).__name__} {value!r}")
+        else:
+            good[key] = value
+    kwargs: dict[str, Any] = {k: good[k] for k in ("name", "description", "seed", "trials", "chunk_trials", "budget") if k in good}
+    if "policies" in good:
+        bad = [p for p in good["policies"] if not isinstance(p, str)]
+        if bad:
+            problems.append(f"policies must all be strings such as \"constrained:2\", got {bad}")
+        else:
+            kwargs["policies"] = tuple(good["policies"])
+    if "compat" in good:
+        if all(isinstance(c, str) for c in good["compat"]):
+            kwargs["compat"] = tuple(good["compat"])
+        else:
+            problems.append(f"compat must be a list of names, got {good['compat']!r}")
+    if "surfaces" in good:
+        kwargs["surfaces"] = _surfaces(good["surfaces"], base_dir, problems)
+    if "mover" in good:
+        kwargs["mover"] = _mover(good["mover"], problems)
+    if "walk" in good:
+        walk = _typed_table("walk", good["walk"], _WALK_TYPES, problems)
+        if walk is not None:
+            try:
+                kwargs["walk"] = WalkConfig(**walk)
+            except InputError as exc:
+                problems.append(f"[walk]: {exc}")
+    if "fit" in good:
+        fit = dict(good["fit"])
+        preset = fit.pop("preset", "paper")
+        try:
+            kwargs["fit"] = FitSpec(preset=preset, overrides=fit)
+        except InputError as exc:
+            problems.append(str(exc))
+    if "render" in good:
+        render = _typed_table("render", good["render"], _RENDER_TYPES, problems)
+        if render is not None:
+            kwargs["render"] = RenderSpec(**render)
+    values = {k: v for k, v in kwargs.items() if k in ("seed", "trials", "chunk_trials", "budget", "policies", "compat", "render")}
+    if "surfaces" in kwargs:
+        values["surfaces"] = [s.name for s in kwargs["surfaces"]]
+    if "mover" in kwargs:
+        values["mover"] = kwargs["mover"].name
+    problems.extend(check_values(values))
+    if problems:
+        raise InputError(f"{label}: {len(problems)} problem(s):\n" + "\n".join(f"  - {p}" for p in problems))
+    return CampaignConfig(**kwargs)
+
+
+def _surfaces(table: dict[str, Any], base_dir: Path | None, problems: list[str]) -> tuple[SurfaceSpec, ...]:
+    specs = []
+    for name, options in table.items():
+        if not isinstance(options, dict):
+            problems.append(f"surfaces.{name} must be a table of options ([surfaces.{name}]), got {options!r}")
+            continue
+        clean: dict[str, Any] = {}
+        for key, value in options.items():
+            if not isinstance(value, _SCALAR):
+                problems.append(f"surfaces.{name}.{key} must be a string, number or boolean, got {value!r}")
+            elif key in PATH_OPTIONS and isinstance(value, str):
+                path = Path(value).expanduser()
+                clean[key] = str(path if path.is_absolute() or base_dir is None else (base_dir / path).resolve())
+            else:
+                clean[key] = value
+        specs.append(SurfaceSpec(name=name, options=clean))
+    return tuple(specs)
+
+
+def _mover(value: str | dict[str, Any], problems: list[str]) -> MoverSpec:
+    if isinstance(value, str):
+        return MoverSpec(name=value)
+    options = dict(value)
+    name = options.pop("name", None)
+    if not isinstance(name, str):
+        problems.append(f'[mover] needs name = "kinematic" or "rover", got {name!r}')
+        name = "kinematic"
+    for key, option in list(options.items()):
+        if not isinstance(option, _SCALAR):
+            problems.append(f"mover.{key} must be a string, number or boolean, got {option!r}")
+            options.pop(key)
+    return MoverSpec(name=name, options=options)
+
+
+def _typed_table(table: str, value: dict[str, Any], types: dict[str, tuple[type, ...]], problems: list[str]) -> dict[str, Any] | None:
+    ok = True
+    for key, item in value.items():
+        if key not in types:
+            problems.append(f"[{table}] has unknown key {key!r}; valid keys: {', '.join(types)}")
+            ok = False
+        elif not isinstance(item, types[key]) or (bool not in types[key] and isinstance(item, bool)):
+            names = " or ".join(t.__name__ for t in types[key])
+            problems.append(f"{table}.{key} must be {names}, got {item!r}")
+            ok = False
+    return dict(value) if ok else None
+

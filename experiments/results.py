@@ -1,0 +1,114 @@
+"""Reading a campaign's stored results: the input of every table and figure.
+
+`load_results(dir)` returns the per-run metrics table and the concatenated per-step records of
+every stored run, each file checked against its recorded sha256. Runs not stored yet (a
+campaign still going, or a unit that failed) are listed in `CampaignResults.missing`; a
+corrupt file is an error, since a report must not silently leave a run out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from costal.errors import DataError
+from costal.metrics import RunMetrics
+from experiments.store import CampaignStore
+from experiments.units import RunKey
+
+METRIC_FIELDS = tuple(RunMetrics.__dataclass_fields__)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class CampaignResults:
+    """A stored campaign, read back.
+
+    Args:
+        root: the campaign directory.
+        header: ``campaign.json`` (config, surfaces, versions).
+        metrics: one row per stored run: surface, policy, trial, status, error, and every
+            `RunMetrics` field (NaN where a run failed or the mover does not measure it).
+        records: every stored run's per-step rows (`costal.records.COLUMNS`).
+        missing: run ids with no intact stored result.
+    """
+
+    root: Path
+    header: dict[str, Any]
+    metrics: pd.DataFrame
+    records: pd.DataFrame
+    missing: list[str] = field(default_factory=list)
+
+    @property
+    def config(self) -> dict[str, Any]:
+        return self.header["config"]
+
+    @property
+    def surfaces(self) -> list[str]:
+        return [s["name"] for s in self.config["surfaces"]]
+
+    @property
+    def policies(self) -> list[str]:
+        return list(self.config["policies"])
+
+    @property
+    def mover(self) -> str:
+        return str(self.config["mover"]["name"])
+
+    @property
+    def rmse_column(self) -> str:
+        """The RMSE trace the metrics were computed from (``unsampled-rmse`` compat or not)."""
+        return "rmse_unsampled" if "unsampled-rmse" in self.config.get("compat", []) else "rmse_all"
+
+    def surface_info(self, surface: str) -> dict[str, Any]:
+        return self.header["surfaces"][surface]
+
+    def grid(self, surface: str) -> pd.DataFrame:
+        """The stored grid of `surface` (x1, x2, truth, elevation)."""
+        return CampaignStore(self.root).read_grid(surface)
+
+
+def campaign_runs(config: dict[str, Any]) -> list[RunKey]:
+    """Every run of a resolved configuration, surface-major, then trial, then policy."""
+    return [RunKey(surface=s, policy=p, trial=t)
+            for s in (spec["name"] for spec in config["surfaces"]) for t in range(int(config["trials"]))
+            for p in config["policies"]]
+
+
+def load_results(root: str | Path) -> CampaignResults:
+    """Read every stored run of the campaign in `root`.
+
+    Raises:
+        DataError: `root` is not a campaign directory, or a stored file is corrupt (rerun
+            ``costal campaign`` on it to repair).
+    """
+    store = CampaignStore(Path(root))
+    header = store.read_header()
+    rows: list[dict[str, Any]] = []
+    frames: list[pd.DataFrame] = []
+    missing: list[str] = []
+    for key in campaign_runs(header["config"]):
+        state = store.check(key, header["fingerprint"])
+        if state.status == "corrupt":
+            raise DataError(f"{key.run_id}: {state.reason}; rerun `costal campaign` on {store.root} to repair it")
+        if not state.finished or state.sidecar is None:
+            missing.append(key.run_id)
+            continue
+        metrics = state.sidecar.get("metrics") or {}
+        row: dict[str, Any] = {"run_id": key.run_id, "surface": key.surface, "policy": key.policy, "trial": key.trial,
+                               "status": state.status, "error": state.sidecar.get("error")}
+        row.update({name: np.nan if metrics.get(name) is None else metrics[name] for name in METRIC_FIELDS})
+        rows.append(row)
+        frame = store.read_records(key, state.sidecar)
+        # Records name the built surface; reports group by the campaign's name for it.
+        frame["surface"] = pd.Series(key.surface, index=frame.index, dtype="string")
+        frames.append(frame)
+    columns = ["run_id", "surface", "policy", "trial", "status", "error", *METRIC_FIELDS]
+    metrics_frame = pd.DataFrame(rows, columns=columns)
+    numeric = [c for c in METRIC_FIELDS if c not in ("converged", "rule")]
+    metrics_frame[numeric] = metrics_frame[numeric].apply(pd.to_numeric, errors="coerce")
+    records = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    return CampaignResults(root=store.root, header=header, metrics=metrics_frame, records=records, missing=missing)

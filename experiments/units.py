@@ -1,0 +1,163 @@
+"""Work units: how a campaign is cut into lockstep batches, and what a worker does with one.
+
+A unit is one surface x a fixed chunk of `chunk_trials` consecutive trials x all policies, run as
+ONE `costal.loop.run_lockstep` batch: the policies of a trial share start, noise field and walk
+(paired seeds), and a batch of `chunk_trials x len(policies)` GPs is fitted together.
+
+Determinism: which runs share a batch changes the floating-point path of the batched fits, so
+unit composition is a pure function of the resolved configuration (`plan_units`), never of the
+executor or the number of workers. Every unit runs with torch limited to one intra-op thread
+(`limit_threads`), so a unit's results are bit-identical whichever process, machine or executor
+runs it. Resuming reruns a unit whole whenever any of its runs is missing or corrupt.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from costal.errors import DataError
+from costal.records import RunResult
+from experiments.config import CampaignConfig, slug
+
+if TYPE_CHECKING:
+    from costal.loop import RunSpec
+
+_THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunKey:
+    """The identity of one run (a replication) within a campaign."""
+
+    surface: str
+    policy: str
+    trial: int
+
+    @property
+    def run_id(self) -> str:
+        """``surface/policy/trialNNN``, as in `costal.loop.RunSpec.run_id`."""
+        return f"{self.surface}/{self.policy}/trial{self.trial:03d}"
+
+
+@dataclass(frozen=True, kw_only=True)
+class WorkUnit:
+    """One lockstep batch: `surface` x `trials` x `policies` (trial-major, then policy)."""
+
+    surface: str
+    trials: tuple[int, ...]
+    policies: tuple[str, ...]
+
+    @property
+    def key(self) -> str:
+        """A stable name, e.g. ``townsend/trials002-003``."""
+        return f"{slug(self.surface)}/trials{self.trials[0]:03d}-{self.trials[-1]:03d}"
+
+    def specs(self) -> list["RunSpec"]:
+        """The `costal.loop.RunSpec` of each run, in `runs()` order."""
+        from costal.loop import RunSpec
+
+        return [RunSpec(policy=p, trial=t) for t in self.trials for p in self.policies]
+
+    def runs(self) -> list[RunKey]:
+        return [RunKey(surface=self.surface, policy=p, trial=t) for t in self.trials for p in self.policies]
+
+
+def plan_units(config: CampaignConfig) -> list[WorkUnit]:
+    """The campaign's units, in a fixed order: surface, then trial chunk.
+
+    Trials `[k c, (k + 1) c)` with `c = chunk_trials` form chunk `k`; the last chunk may be
+    shorter. Depends on the configuration only.
+    """
+    units = []
+    for surface in config.surfaces:
+        for start in range(0, config.trials, config.chunk_trials):
+            trials = tuple(range(start, min(start + config.chunk_trials, config.trials)))
+            units.append(WorkUnit(surface=surface.name, trials=trials, policies=config.policies))
+    return units
+
+
+@dataclass(frozen=True, kw_only=True)
+class UnitTask:
+    """Everything a worker needs to run one unit (picklable, no open files).
+
+    Args:
+        unit: the batch to run.
+        config: the resolved campaign.
+        digest: the surface content digest the campaign was validated against.
+    """
+
+    unit: WorkUnit
+    config: CampaignConfig
+    digest: str
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class UnitOutput:
+    """A finished unit: one `RunResult` per run of `unit.runs()`, in that order, and what it cost
+    (`wall_s` elapsed and `cpu_s` process CPU seconds: the latter is what to extrapolate from on a
+    shared machine)."""
+
+    unit: WorkUnit
+    results: list[RunResult]
+    wall_s: float
+    cpu_s: float
+    worker: str
+
+
+def limit_threads() -> None:
+    """One torch intra-op thread in this process (workers x 1 thread fill the cores).
+
+    Also the initializer of local worker processes: setting the BLAS/OpenMP variables there,
+    before torch is first imported, keeps those pools at one thread too.
+    """
+    for name in _THREAD_ENV:
+        os.environ.setdefault(name, "1")
+    from models import configure_threads
+
+    configure_threads(1)
+
+
+def run_unit(task: UnitTask) -> UnitOutput:
+    """Run one unit as a single lockstep batch (executed on a worker).
+
+    Raises:
+        DataError: the surface built here differs from the one the campaign validated (e.g.
+            other data files on a cluster node).
+        CostalError: whatever the loop or mover raises for the whole batch; runs whose GP fit
+            failed do not raise, they come back with `RunResult.error` set.
+    """
+    from costal.loop import run_lockstep
+    from costal.movers import make_mover
+    from costal.surfaces import get_surface
+    from experiments.surfaces import surface_digest
+    from models import configure_threads
+
+    start, cpu_start = time.perf_counter(), time.process_time()
+    previous = _torch_threads()
+    limit_threads()
+    try:
+        spec = task.config.surface(task.unit.surface)
+        surface = get_surface(spec.name, **spec.options)
+        digest = surface_digest(surface)
+        if digest != task.digest:
+            raise DataError(
+                f"surface {spec.name!r} built on {socket.gethostname()} differs from the one this campaign "
+                f"was validated with (digest {digest[:12]} != {task.digest[:12]}); give every worker the same data "
+                "files and package versions"
+            )
+        mover = make_mover(task.config.mover.name, surface, **task.config.mover.options)
+        results = run_lockstep(surface, task.unit.specs(), seed=task.config.seed, mover=mover, config=task.config.loop_config())
+    finally:
+        configure_threads(previous)
+    return UnitOutput(unit=task.unit, results=results, wall_s=time.perf_counter() - start,
+                      cpu_s=time.process_time() - cpu_start, worker=f"{socket.gethostname()}:{os.getpid()}")
+
+
+def _torch_threads() -> int:
+    import torch
+
+    return torch.get_num_threads()
