@@ -1,0 +1,35 @@
+"""models: batched exact GP regression, the learner of Akins et al. (cost-aware active learning).
+
+`GPLearner(PAPER)` is the paper's learner (gpytorch `ExactGP`, refit from defaults with 100 Adam
+steps); `GPLearner(FAST)` is the same model on a plain-torch backend with a warm start. Both fit
+`B` independent data sets at once. This package knows nothing of robots or of `costal`.
+Importing it does no work beyond importing torch and gpytorch.
+"""
+
+from models.config import FAST, PAPER, PRESETS, FitConfig, preset
+from models.errors import ModelError, ModelFitError, ModelInputError
+from models.exact_gp import PaperExactGP
+from models.fitted import FittedGP
+from models.hyperparameters import Hyperparameters
+from models.learner import GPLearner, Learner, fit_sequential
+from models.prediction import Prediction
+from models.threads import configure_threads
+
+__all__ = [
+    "FAST",
+    "PAPER",
+    "PRESETS",
+    "FitConfig",
+    "FittedGP",
+    "GPLearner",
+    "Hyperparameters",
+    "Learner",
+    "ModelError",
+    "ModelFitError",
+    "ModelInputError",
+    "PaperExactGP",
+    "Prediction",
+    "configure_threads",
+    "fit_sequential",
+    "preset",
+]

@@ -1,0 +1,32 @@
+"""The benchmark scripts run end to end in their `--quick` mode."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+_ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.benchmark
+@pytest.mark.slow
+@pytest.mark.parametrize("script", ["bench_fit.py", "bench_decision.py"])
+def test_benchmark_quick_run(script: str) -> None:
+    result = subprocess.run(
+        [sys.executable, str(_ROOT / "benchmarks" / script), "--quick", "--threads", "1"],
+        cwd=_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "device: cpu" in result.stdout
+    assert "torch threads: 1" in result.stdout
+    if script == "bench_fit.py":
+        assert "speed-up vs sequential" in result.stdout
+        assert "FAIL" not in result.stdout.split("float64 agreement")[1]
+    else:
+        assert "median decision latency" in result.stdout
