@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from costal.compat import Compat
-from costal.costs import CostModel, RoutePlanning, make_cost_model
-from costal.errors import FitError, InputError
+from costal.costs import CostModel, RoutePlanning, TerrainEnergyCost, make_cost_model
+from costal.errors import CostalError, InputError
 from costal.initialisation import WalkConfig, initial_walk
 from costal.metrics import run_metrics
 from costal.movers.base import Leg, MoveRequest, Mover
@@ -186,8 +186,9 @@ def run_lockstep(
             goals = [_pick(surface, r) for r in moving]
             moving, goals = [r for r, g in zip(moving, goals) if g is not None], [g for g in goals if g is not None]
             requests = [_request(surface, r, g) for r, g in zip(moving, goals)]
-            for run, goal, leg in zip(moving, goals, mover.move_many(requests)):
-                run.take(surface, leg, goal, "al", iteration + 1)
+            for run, goal, leg in zip(moving, goals, _move_all(mover, moving, requests)):
+                if leg is not None:
+                    run.take(surface, leg, goal, "al", iteration + 1)
         if progress is not None:
             progress(iteration, budget)
     return [_finish(surface, r, budget, config) for r in runs]
@@ -199,9 +200,27 @@ def _initialise(surface: Surface, runs: list[_Run], mover: Mover, walks: dict[in
     longest = max(len(w) for w in walks.values())
     for step in range(1, longest):
         movers = [r for r in runs if step < len(walks[r.spec.trial])]
+        movers = [r for r in movers if r.error is None]
         requests = [MoveRequest(r.k, r.position, surface.points[walks[r.spec.trial][step]]) for r in movers]
-        for run, leg in zip(movers, mover.move_many(requests)):
-            run.take(surface, leg, walks[run.spec.trial][step], "init", 0)
+        for run, leg in zip(movers, _move_all(mover, movers, requests)):
+            if leg is not None:
+                run.take(surface, leg, walks[run.spec.trial][step], "init", 0)
+
+
+def _move_all(mover: Mover, runs: list[_Run], requests: list[MoveRequest]) -> list[Leg | None]:
+    """Drive a batch of legs; a mover error fails only the run whose leg raised it."""
+    try:
+        return list(mover.move_many(requests))
+    except CostalError:
+        pass  # find the run whose leg failed: drive them one by one
+    legs: list[Leg | None] = []
+    for run, request in zip(runs, requests):
+        try:
+            legs.extend(mover.move_many([request]))
+        except CostalError as exc:
+            run.error = f"{mover.name} mover failed: {' '.join(str(exc).split())}"
+            legs.append(None)
+    return legs
 
 
 def _fit_and_score(surface: Surface, runs: list[_Run], learner: Learner, config: LoopConfig) -> None:
@@ -263,6 +282,11 @@ def _request(surface: Surface, run: _Run, goal: int) -> MoveRequest:
     return MoveRequest(run.k, run.position, goal_xy, waypoints)
 
 
+def _flat_width_energy(surface: Surface) -> float:
+    """Energy of driving one grid width on flat ground: scales energy to convergence like d_c."""
+    return TerrainEnergyCost(surface).unit_cost() * surface.width / surface.dx
+
+
 def _finish(surface: Surface, run: _Run, budget: int, config: LoopConfig) -> RunResult:
     records = to_frame(run.rows)
     if run.error is not None:
@@ -274,6 +298,6 @@ def _finish(surface: Surface, run: _Run, budget: int, config: LoopConfig) -> Run
         scored[column].to_numpy(),
         planar_steps=costs[:, 0], legacy_steps=costs[:, 1], path_m=costs[:, 2], energy_J=costs[:, 3],
         width=surface.width, normalising_range=surface.normalising_range, i_max=budget,
-        settling=config.compat.settling,
+        energy_scale_J=_flat_width_energy(surface), settling=config.compat.settling,
     )
     return RunResult(run_id=run.identity["run_id"], records=records, metrics=metrics, trajectories=run.trajectories)  # type: ignore[arg-type]

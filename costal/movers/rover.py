@@ -20,7 +20,8 @@ path the controller follows. A run's first leg spawns the rover at `start_xy` fa
 later legs continue from where the previous one stopped (the loop passes that `end_xy` back as
 `start_xy`; a start further than `start_tolerance_m` from the rover is an error, not a teleport).
 After a leg that ends tilted or off the map, the next leg first rescues the rover (respawns it
-upright where it stood, `rover_sim.runs`). `reset(run_id)` forgets a run.
+upright where it stood, `rover_sim.runs`; a rover that left the usable map is carried back to the
+nearest point safely on it). `reset(run_id)` forgets a run.
 
 `move_many` drives the legs of different runs in a process pool when `workers > 1`; results are
 bit-identical to `workers=1` (see `rover_sim.parallel`). The default is `workers=1`: on the
@@ -197,17 +198,24 @@ class RoverMover:
         route_m = None if request.waypoints is None else self.scale.to_world_xy(_route(request))
         guard = self.drive.limits.map_guard_m + max(self.params.chassis_size_m[0], self.params.track_m)
         waypoints = [] if route_m is None else [("waypoint", p) for p in route_m]
-        for label, point in [("start_xy", start_m), ("goal_xy", goal_m), *waypoints]:
+        previous = self._runs.get(request.run_id)
+        checked = [("goal_xy", goal_m), *waypoints] if previous is not None else [("start_xy", start_m), ("goal_xy", goal_m), *waypoints]
+        for label, point in checked:
             if not self.world.terrain.contains(point, guard_m=guard):
                 raise InputError(
                     f"rover on {self.surface.name!r}: {label} {np.round(self.scale.to_native_xy(point), 4).tolist()} "
                     f"is off the terrain (surface bounds {self.surface.bounds} plus a "
                     f"{self.terrain_config.margin_m} m margin); move it inside or widen TerrainConfig.margin_m"
                 )
-        previous = self._runs.get(request.run_id)
         if previous is None:
             return LegJob(goals_m=goal_m[None], routes_m=(route_m,), spawn_xy_m=start_m)
         at = previous.legs[-1].end_m[:2]
+        if not self.world.terrain.contains(at, guard_m=guard):
+            # The rover left the usable map (an off-map leg): a field team carries it back to the
+            # nearest point that is safely on the terrain, and the leg starts from there.
+            x0, x1, y0, y1 = self.world.terrain.extent_m
+            inside = np.array([np.clip(at[0], x0 + guard, x1 - guard), np.clip(at[1], y0 + guard, y1 - guard)])
+            return LegJob(goals_m=goal_m[None], routes_m=(route_m,), state=previous.state, spawn_xy_m=inside, rescue=True)
         if not previous.rescue_next and float(np.hypot(*(at - start_m))) > self.start_tolerance_m:
             raise InputError(
                 f"rover run {request.run_id}: the leg starts at {np.round(request.start_xy, 4).tolist()} but the "

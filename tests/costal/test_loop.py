@@ -162,3 +162,28 @@ def test_mover_registry_contract():
     assert make_mover("kinematic", s).name == "kinematic"
     with pytest.raises(InputError, match="unknown mover 'boat'; choose one of: kinematic, rover"):
         make_mover("boat", s)
+
+
+class _BrokenMover(SequentialMoves):
+    """Raises a simulator error for one run's legs only."""
+
+    name = "broken"
+
+    def __init__(self, surface, bad_run):
+        self.inner = KinematicMover(surface)
+        self.bad_run = bad_run
+
+    def move(self, run_id, start_xy, goal_xy, waypoints=None):
+        from costal.errors import SimulationError
+
+        if run_id == self.bad_run:
+            raise SimulationError("the simulation diverged")
+        return self.inner.move(run_id, start_xy, goal_xy, waypoints)
+
+
+def test_a_mover_failure_fails_only_its_run():
+    s = get_surface("parabola")
+    specs = [RunSpec(policy="conventional", trial=0), RunSpec(policy="normalized", trial=0)]
+    results = run_lockstep(s, specs, seed=0, mover=_BrokenMover(s, bad_run=1), config=QUICK)
+    assert results[0].ok and results[0].metrics is not None
+    assert not results[1].ok and "broken mover failed: the simulation diverged" in results[1].error
