@@ -25,6 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trials", type=int, default=1, help="paired trials per policy (default 1)")
     run.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     run.add_argument("--out", required=True, help="output directory")
+    run.add_argument("--video", metavar="MP4", help="also render a video of the first run (needs a GL backend)")
+    run.add_argument("--still", metavar="PNG", help="also render a still of the first run (needs a GL backend)")
     add_loop_options(run)
     run.set_defaults(handler=cmd_run)
 
@@ -101,15 +103,29 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out).expanduser()
     write_run_dir(out, results, {
         "command": "run", "surface": surface.name, "surface_options": surface_options(args),
-        "policies": policies, "trials": args.trials, "seed": args.seed, "mover": args.mover,
+        "policies": policies, "trials": args.trials, "seed": args.seed, "mover": args.mover, "mover_options": {},
         "fit": args.fit, "budget": budget, "compat": config.compat.names(),
         "world_scale": {"horizontal_m": surface.world_scale.horizontal_m, "vertical_m": surface.world_scale.vertical_m},
         "versions": versions(),
     })
     print(format_summary(results))
     print(f"wrote {out}")
+    if args.video or args.still:
+        for path in render_with_plugin(out, still=args.still, video=args.video):
+            print(f"wrote {path}")
     failed = [r for r in results if not r.ok]
     return 1 if failed else 0
+
+
+def render_with_plugin(run_dir: Path, *, still: str | None, video: str | None) -> list[Path]:
+    """Render through the installed ``costal.renderers`` entry point (`experiments.render`)."""
+    from importlib.metadata import entry_points
+
+    found = sorted(entry_points(group="costal.renderers"), key=lambda e: e.name)
+    if not found:
+        raise InputError("no renderer is installed: reinstall the project with `pip install -e .`")
+    render = found[0].load()
+    return list(render(run_dir, still=still, video=video))
 
 
 def cmd_surfaces(args: argparse.Namespace) -> int:

@@ -67,3 +67,21 @@ def test_horizon_below_one_step_warns_on_one_line(tmp_path, capsys):
     assert code == 0
     assert "costal: warning: constrained:0.5: a horizon of 0.5 grid steps holds no neighbour" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.gl
+def test_run_with_rover_renders_video_and_still(tmp_path, capsys):
+    import imageio.v3 as iio
+
+    from rover_sim.render import probe_gl
+
+    problem = probe_gl()
+    if problem is not None:
+        pytest.skip(f"no OpenGL backend for off-screen rendering: {problem}")
+    out = tmp_path / "r"
+    code = main(["run", "--surface", "parabola", "--policy", "constrained:2", "--budget", "2", "--fit", "fast",
+                 "--mover", "rover", "--out", str(out), "--video", str(tmp_path / "v.mp4"), "--still", str(tmp_path / "s.png")])
+    assert code == 0
+    frames = iio.imread(tmp_path / "v.mp4")
+    assert frames.ndim == 4 and frames.shape[0] > 10
+    assert iio.imread(tmp_path / "s.png").std() > 10
