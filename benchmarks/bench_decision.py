@@ -1,11 +1,11 @@
 """Benchmark: latency of one interactive decision, FAST preset vs. the paper's learner.
 
 One decision of the active-learning loop at n=155 samples: fit the GP (FAST warm-starts from
-the previous step's hyperparameters, here the paper schedule's fit at n=154), predict over the 25 x 25 = 625-point
-grid, and take the argmax of the variance. Reports the median over repeats, in milliseconds,
-for the FAST preset, for the paper preset (gpytorch, 100 Adam iterations from defaults), and
-for the paper's schedule on the fast backend; and how close FAST's fit and choice come to the
-paper's on the same data.
+the previous step's hyperparameters, here the paper schedule's fit at n=154), predict over the
+25 x 25 = 625-point grid, and take the argmax of the variance. Reports the median over repeats,
+in milliseconds, for the FAST preset, for the paper preset (gpytorch, 100 Adam iterations from
+defaults), and for the paper's schedule on the fast backend; and how close FAST's fit and
+choice come to the paper's on the same data.
 
 Usage:
     python benchmarks/bench_decision.py [--quick] [--device cpu|cuda] [--threads N]
@@ -26,7 +26,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench_fit import machine_info, townsend_batch  # noqa: E402
 
-from models import FAST, PAPER, FitConfig, GPLearner, Hyperparameters, configure_threads  # noqa: E402
+from models import (  # noqa: E402
+    FAST,
+    PAPER,
+    FitConfig,
+    GPLearner,
+    Hyperparameters,
+    configure_threads,
+)
 
 N_SAMPLES = 155  # training points at the decision
 GRID_SIDE = 25  # 625 candidates
@@ -52,7 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="few repeats: a smoke run in seconds")
     parser.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    parser.add_argument(
+        "--threads", type=int, default=None, help="torch CPU threads (default: torch's)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if args.threads is not None:
@@ -73,12 +82,16 @@ def main(argv: list[str] | None = None) -> int:
 
     print("\nmedian decision latency (fit + predict + argmax):")
     print(f"  FAST preset            {ms_fast:8.1f} ms   {fast}")
-    print(f"  paper schedule, fast   {ms_ref:8.1f} ms   ({ms_paper / ms_ref:.1f}x faster than paper)")
-    print(f"  paper preset           {ms_paper:8.1f} ms   ({ms_paper / ms_fast:.1f}x slower than FAST)")
+    print(f"  paper schedule, fast   {ms_ref:8.1f} ms   "
+          f"({ms_paper / ms_ref:.1f}x faster than paper)")
+    print(f"  paper preset           {ms_paper:8.1f} ms   "
+          f"({ms_paper / ms_fast:.1f}x slower than FAST)")
     print(f"  target: FAST < {TARGET_MS:.0f} ms -> {'PASS' if ms_fast < TARGET_MS else 'FAIL'}")
     print("\nfit quality on this data (loss = -MLL / n, lower is better):")
-    print(f"  paper {loss_paper:+.4f}   paper schedule on fast {loss_ref:+.4f}   FAST {loss_fast:+.4f}")
-    print(f"  chosen candidate: paper {choice_paper}, paper schedule on fast {choice_ref}, FAST {choice_fast}")
+    print(f"  paper {loss_paper:+.4f}   paper schedule on fast {loss_ref:+.4f}   "
+          f"FAST {loss_fast:+.4f}")
+    print(f"  chosen candidate: paper {choice_paper}, paper schedule on fast {choice_ref}, "
+          f"FAST {choice_fast}")
     return 0
 
 

@@ -33,7 +33,15 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from models import FAST, PAPER, FitConfig, FittedGP, GPLearner, configure_threads, fit_sequential  # noqa: E402
+from models import (  # noqa: E402
+    FAST,
+    PAPER,
+    FitConfig,
+    FittedGP,
+    GPLearner,
+    configure_threads,
+    fit_sequential,
+)
 
 GRID_SIDE = 21  # points per axis of the candidate grid
 HALF_WIDTH = 2.5  # domain half-width, native units
@@ -55,7 +63,9 @@ def townsend(X: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return clean + NOISE * rng.uniform(size=clean.shape)
 
 
-def townsend_batch(rng: np.random.Generator, B: int, n: int, side: int = GRID_SIDE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def townsend_batch(
+    rng: np.random.Generator, B: int, n: int, side: int = GRID_SIDE
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`B` data sets of `n` distinct grid points: `(B, n, 2)` inputs, `(B, n)` targets, and the
     `(B, side**2, 2)` candidate grid."""
     G = grid(side)
@@ -112,9 +122,13 @@ def verify_float64(X: np.ndarray, y: np.ndarray, Xc: np.ndarray, config: FitConf
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="B=4, 10 iterations: a smoke run in seconds")
+    parser.add_argument(
+        "--quick", action="store_true", help="B=4, 10 iterations: a smoke run in seconds"
+    )
     parser.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda")
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    parser.add_argument(
+        "--threads", type=int, default=None, help="torch CPU threads (default: torch's)"
+    )
     parser.add_argument("--B", type=int, default=None, help="data sets (default 80, quick 4)")
     parser.add_argument("--n", type=int, default=110, help="training points per data set")
     parser.add_argument("--seed", type=int, default=0)
@@ -150,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  FAST preset (warm)   {t_pre:8.2f} s   speed-up vs sequential {t_seq / t_pre:5.1f}x"
           f"  (median {np.median(pre.iterations):.0f} iterations)")
     if args.quick:
-        print(f"  target: batched >= {TARGET_SPEEDUP:.0f}x applies to the full run (B=80), not --quick")
+        print(f"  target: batched >= {TARGET_SPEEDUP:.0f}x applies to the full run (B=80), "
+              f"not --quick")
     else:
         print(f"  target: batched >= {TARGET_SPEEDUP:.0f}x faster than sequential -> "
               f"gpytorch {'PASS' if t_seq / t_bat >= TARGET_SPEEDUP else 'FAIL'}, "

@@ -25,6 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trials", type=int, default=1, help="paired trials per policy (default 1)")
     run.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     run.add_argument("--out", required=True, help="output directory")
+    run.add_argument("--threads", type=int, default=1,
+                     help="torch threads (default 1: small GP factorisations stall on a busy second thread)")
     run.add_argument("--video", metavar="MP4", help="also render a video of the first run (needs a GL backend)")
     run.add_argument("--still", metavar="PNG", help="also render a still of the first run (needs a GL backend)")
     add_loop_options(run)
@@ -51,7 +53,8 @@ def add_surface_options(parser: argparse.ArgumentParser) -> None:
 
 def add_loop_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mover", default="kinematic", help="kinematic (default) or rover")
-    parser.add_argument("--fit", default="paper", help="learner fitting preset: paper (default) or fast")
+    parser.add_argument("--fit", default="paper",
+                        help="learner fitting preset: paper (default; gpytorch), faithful (the same fit on the fast backend) or fast")
     parser.add_argument("--budget", type=int, help="active-learning iterations (default: grid points / 4)")
     parser.add_argument("--compat", action="append", metavar="NAMES",
                         help="reference-script behaviours: scripts, sqrt-horizon, width-score, script-walk, unsampled-rmse, settling")
@@ -87,9 +90,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise InputError(f"--trials must be >= 1, got {args.trials}")
+    if args.threads < 1:
+        raise InputError(f"--threads must be >= 1, got {args.threads}")
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
     config = loop_config(args)
+    from models import configure_threads
+
+    configure_threads(args.threads)
     policies = list(args.policies or DEFAULT_POLICIES)
     for spec in policies:
         make_policy(spec, config.compat)  # validate every spec before any work

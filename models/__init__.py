@@ -6,7 +6,7 @@ steps); `GPLearner(FAST)` is the same model on a plain-torch backend with a warm
 Importing it does no work beyond importing torch and gpytorch.
 """
 
-from models.config import FAST, PAPER, PRESETS, FitConfig, preset
+from models.config import FAITHFUL, FAST, PAPER, PRESETS, FitConfig, preset
 from models.errors import ModelError, ModelFitError, ModelInputError
 from models.exact_gp import PaperExactGP
 from models.fitted import FittedGP
@@ -16,6 +16,7 @@ from models.prediction import Prediction
 from models.threads import configure_threads
 
 __all__ = [
+    "FAITHFUL",
     "FAST",
     "PAPER",
     "PRESETS",

@@ -157,7 +157,13 @@ at n = 155, m = 625 takes about a quarter of the paper's time (`benchmarks/bench
 Without `init` (the first step) it starts from gpytorch's defaults with only 30 iterations.
 """
 
-PRESETS: dict[str, FitConfig] = {"paper": PAPER, "fast": FAST}
+FAITHFUL = FitConfig(backend="fast")
+"""The paper's learner exactly (defaults every step, Adam lr=0.1, 100 iterations, float32) on the
+fast backend: the same model, parametrisation, loss and optimiser as `PAPER`, equal to it within
+rounding (about 1e-13 in float64, 2e-4 in the float32 mean after 100 steps), without gpytorch's
+per-iteration overhead. Campaigns use it to reproduce the paper at speed."""
+
+PRESETS: dict[str, FitConfig] = {"paper": PAPER, "faithful": FAITHFUL, "fast": FAST}
 
 
 def preset(name: str) -> FitConfig:

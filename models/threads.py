@@ -1,10 +1,14 @@
 """Explicit control of torch's CPU thread pool.
 
-`models` never changes torch's global thread settings on its own, at import or during a fit:
-the process owner decides. Measured on a 2-core machine (see `benchmarks/bench_fit.py`), one
-interactive fit (`B = 1`, `n` near 150) is dominated by per-operation overhead and runs
-slightly faster on one thread, while a batch (`B = 80`) gains from two threads in the
-triangular solves and matrix products; torch's default (all cores) suits the batch case.
+`models` never changes torch's thread settings on its own, at import or during a fit: the
+thread pool is process-global, so the process owner decides. Measured on a shared 2-core
+machine under load (`benchmarks/bench_fit.py`, `benchmarks/bench_decision.py`): with torch's
+default of two threads, every small MKL factorisation can wait for a descheduled sibling, and
+one paper fit (n = 110) took 1343 ms against 303 ms on one thread; one paper decision at
+n = 155 took 8.8 s against 0.29 s. Only the large batched fit gained from two threads
+(B = 80 on the fast backend: 2.1 s against 2.4 s). So: call `configure_threads(1)` for
+interactive (`B = 1`) and sequential work, keep torch's default for large batches on an
+otherwise idle machine.
 """
 
 from __future__ import annotations

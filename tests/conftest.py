@@ -21,3 +21,13 @@ def lunar_dir() -> Path:
 def _lunar_env(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every test sees the shared lunar rasters through the documented environment variable."""
     monkeypatch.setenv("COSTAL_LUNAR_DIR", str(LUNAR_DIR))
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """One torch thread, as campaign workers and `costal run` use (see `models.configure_threads`)."""
+    from models import configure_threads
+
+    previous = configure_threads(1)
+    yield
+    configure_threads(previous)
