@@ -39,7 +39,7 @@ def test_short_run_writes_records_and_metrics(tmp_path, capsys):
     (["--policy", "constrained:x"], "must be a number"),
     (["--budget", "1000"], "budget 1000 is larger than the 430 grid points left"),
     (["--budget", "0"], "--budget must be a positive number"),
-    (["--fit", "slow"], "unknown fitting preset 'slow'; choose one of: fast, faithful, paper"),
+    (["--fit", "slow"], "unknown fitting preset 'slow'; choose one of: faithful, fast, paper"),
     (["--mover", "boat"], "unknown mover 'boat'"),
     (["--compat", "sqrt"], "unknown compatibility option 'sqrt'"),
     (["--trials", "0"], "--trials must be >= 1"),
