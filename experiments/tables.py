@@ -19,10 +19,10 @@ from experiments.config import slug
 from experiments.results import CampaignResults
 
 PAPER_METRICS = ("e_c", "i_c", "d_c", "e_dc", "e_ic", "d_c_legacy")
-ROVER_METRICS = ("path_c_m", "energy_c_J")
+ROVER_METRICS = ("path_c_m", "energy_c_J", "e_energy")
 _LABELS = {
     "e_c": "e_c", "i_c": "i_c", "d_c": "d_c", "e_dc": "e_dc", "e_ic": "e_ic", "d_c_legacy": "d_c (legacy)",
-    "path_c_m": "path to conv. (m)", "energy_c_J": "energy to conv. (J)",
+    "path_c_m": "path to conv. (m)", "energy_c_J": "energy to conv. (J)", "e_energy": "e_energy",
 }
 
 
