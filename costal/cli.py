@@ -26,13 +26,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from costal.commands import build_parser
 
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if not hasattr(args, "handler"):
-        parser.print_help()
-        return EXIT_USAGE
     warnings.showwarning = _show_warning
     start = time.perf_counter()
     try:
+        args = parser.parse_args(argv)
+        if not hasattr(args, "handler"):
+            parser.print_help()
+            return EXIT_USAGE
         code = args.handler(args)
     except CostalError as exc:
         print(f"costal: error: {_one_line(exc)}", file=sys.stderr)

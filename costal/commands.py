@@ -7,15 +7,22 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from costal.errors import CostalError, InputError
 
 DEFAULT_POLICIES = ("constrained:2",)
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are `InputError`s: one line on the CLI, no usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        raise InputError(f"{self.prog}: {message}; see `{self.prog} --help`")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="costal", description="Cost-aware active learning for robotic exploration.")
+    parser = OneLineParser(prog="costal", description="Cost-aware active learning for robotic exploration.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser("run", help="run Algorithm 1: policies x trials on one surface, in lockstep")

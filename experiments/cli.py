@@ -33,12 +33,12 @@ def add_campaign_parser(subparsers: argparse._SubParsersAction) -> None:  # type
     p.add_argument("--preset", help="a shipped campaign (paper, quick) or a path to a TOML file")
     p.add_argument("--out", required=True, help="campaign directory (created; resumed when it holds the same campaign)")
     p.add_argument("--mover", help="override the mover: kinematic or rover")
-    p.add_argument("--trials", type=int, help="override the number of paired trials")
+    p.add_argument("--trials", metavar="N", help="override the number of paired trials")
     p.add_argument("--surfaces", help="override the surfaces, comma-separated (e.g. townsend,lunar)")
     p.add_argument("--policies", help="override the policies, comma-separated (e.g. constrained:2,normalized)")
-    p.add_argument("--seed", type=int, help="override the campaign seed")
-    p.add_argument("--budget", type=int, help="override the active-learning iterations per run")
-    p.add_argument("--workers", type=int, help="local worker processes (default: one per core; 0: in this process)")
+    p.add_argument("--seed", metavar="N", help="override the campaign seed")
+    p.add_argument("--budget", metavar="N", help="override the active-learning iterations per run")
+    p.add_argument("--workers", metavar="N", help="local worker processes (default: one per core; 0: in this process)")
     p.add_argument("--scheduler", help="run on a Dask distributed cluster at ADDRESS (tcp://host:8786 or a scheduler file)")
     p.add_argument("--force", action="store_true", help="discard what DIR holds and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -59,6 +59,28 @@ def add_report_parser(subparsers: argparse._SubParsersAction) -> None:  # type: 
     p.add_argument("--paths-surface", help="surface of the paths figure (Fig. 8; default: the first)")
     p.add_argument("--paths-trial", type=int, default=0, help="trial of the paths figure (default 0)")
     p.set_defaults(handler=cmd_report)
+
+
+_WHOLE_FLAGS = ("trials", "seed", "budget", "workers")
+
+
+def _whole_numbers(args: argparse.Namespace) -> None:
+    """Parse the whole-number flags in place. Done here rather than with argparse's ``type=int``,
+    whose error prints the whole usage block: a bad value is one `InputError` line instead.
+    Range checks stay with the configuration (`experiments.config.check_values`), so the command
+    line and a TOML file report the same problem the same way.
+
+    Raises:
+        InputError: a flag's value is not a whole number.
+    """
+    for name in _WHOLE_FLAGS:
+        text = getattr(args, name, None)
+        if text is None or isinstance(text, int):
+            continue
+        try:
+            setattr(args, name, int(text))
+        except ValueError:
+            raise InputError(f"--{name} must be a whole number, got {text!r}") from None
 
 
 def _split(text: str | None) -> list[str] | None:
@@ -91,6 +113,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     from experiments.campaign import run_campaign
     from experiments.executors import make_executor
 
+    _whole_numbers(args)
     if args.workers is not None and args.workers < 0:
         raise InputError(f"--workers must be >= 0 (0 runs in this process), got {args.workers}")
     config = load_from_args(args)

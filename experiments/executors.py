@@ -7,9 +7,13 @@
   the units that were in flight are retried up to `max_retries` times before they are reported
   as failed.
 - `DaskExecutor`: a Dask distributed cluster at a scheduler address (``--scheduler``) or a
-  `distributed` cluster / client object. Units are submitted with ``pure=False``; the scheduler
-  reschedules the tasks of a worker that dies (up to ``distributed.scheduler.allowed-failures``
-  times, then the unit fails with `KilledWorker`), and `retries` re-runs a unit that raised.
+  `distributed` cluster / client object. Units are submitted with ``pure=False``. A worker that
+  dies (killed, out of memory, its node preempted) is handled twice over: the scheduler
+  reschedules its tasks on other workers up to ``distributed.scheduler.allowed-failures`` times
+  (default 3), and a unit that still ends as `KilledWorker` is resubmitted by this executor up to
+  `max_resubmits` times before it is reported as failed. Dask's own ``retries=`` (here
+  `retries`) only re-runs a unit that *raised*; it is not consumed by worker deaths
+  (``Scheduler.stimulus_task_erred`` vs ``Scheduler.remove_worker`` in distributed).
 
   On a Slurm or PBS machine, start the cluster with dask-jobqueue and pass its address::
 
@@ -121,14 +125,17 @@ class DaskExecutor:
         scheduler: a scheduler address (``tcp://host:8786``), a scheduler-file path ending in
             ``.json``, or a `distributed.Client` / cluster object (e.g. `LocalCluster`,
             dask-jobqueue's `SLURMCluster`).
-        retries: extra attempts for a unit that raised an exception.
+        retries: extra attempts for a unit that raised an exception (Dask's ``retries=``).
+        max_resubmits: how often a unit that ended as `KilledWorker` (its workers died more
+            than ``allowed-failures`` times) is submitted again.
     """
 
     name = "dask"
 
-    def __init__(self, scheduler: Any, *, retries: int = 0) -> None:
+    def __init__(self, scheduler: Any, *, retries: int = 0, max_resubmits: int = 1) -> None:
         self.scheduler = scheduler
         self.retries = retries
+        self.max_resubmits = max_resubmits
 
     def _client(self) -> tuple[Any, bool]:
         from distributed import Client
@@ -149,13 +156,17 @@ class DaskExecutor:
         return f"Dask cluster at {getattr(self.scheduler, 'scheduler_address', self.scheduler)}"
 
     def run(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[T, R | BaseException]]:
+        from distributed import KilledWorker
         from distributed import as_completed as dask_completed
 
         client, owned = self._client()
+        futures: dict[Any, tuple[T, int]] = {}
         try:
-            futures = {client.submit(fn, task, pure=False, retries=self.retries): task for task in tasks}
-            for future in dask_completed(list(futures)):
-                task = futures.pop(future)
+            for task in tasks:
+                futures[client.submit(fn, task, pure=False, retries=self.retries)] = (task, 0)
+            completed = dask_completed(list(futures))
+            for future in completed:
+                task, resubmits = futures.pop(future)
                 if future.status == "finished":
                     outcome: Any = future.result()
                 elif future.status == "error":
@@ -163,6 +174,11 @@ class DaskExecutor:
                 else:
                     outcome = RuntimeError(f"the Dask task ended as {future.status!r}")
                 future.release()
+                if isinstance(outcome, KilledWorker) and resubmits < self.max_resubmits:
+                    again = client.submit(fn, task, pure=False, retries=self.retries)
+                    futures[again] = (task, resubmits + 1)
+                    completed.add(again)
+                    continue
                 yield task, outcome
         finally:
             for future in futures:

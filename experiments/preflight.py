@@ -1,4 +1,5 @@
-"""Checks before the first run: every surface builds, the mover exists, the output is writable.
+"""Checks before the first run: every surface builds, the mover exists, the output is writable
+and its file system has room for the results (`disk_problem`).
 
 All problems are collected and raised together as one `InputError`, so a campaign that would
 fail on its third surface after an hour fails now instead, with everything that needs fixing.
@@ -7,6 +8,7 @@ fail on its third surface after an hour fails now instead, with everything that 
 from __future__ import annotations
 
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,6 +17,17 @@ from costal.errors import CostalError, InputError
 from costal.surfaces.base import Surface
 from experiments.config import CampaignConfig
 from experiments.surfaces import surface_info
+
+_RUN_BYTES = 40_000
+"""Bytes of one stored run regardless of its length: the two Parquet files' schemas and footers,
+the sidecar and its manifest entry (measured: a 16-step kinematic run on townsend stores
+~30 kB, of which ~22 kB is fixed)."""
+_STEP_BYTES = {"kinematic": 1_000, "rover": 12_000}
+"""Bytes per step (walk move or iteration) of a stored run, by mover, about 2x what was measured
+so an estimate errs towards asking for room: kinematic ~120 B of records + ~340 B of two-point
+trajectory; rover ~170 B of records + ~6.8 kB of chassis samples at the control rate (a 3-metre
+leg on townsend). A mover not listed is counted as ``rover``."""
+_MB = 1e6
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -68,6 +81,10 @@ def prepare(config: CampaignConfig, out: Path) -> Prepared:
     problem = writable_problem(Path(out))
     if problem:
         problems.append(problem)
+    elif infos:
+        problem = disk_problem(config, infos, Path(out))
+        if problem:
+            problems.append(problem)
     if problems:
         raise InputError("the campaign cannot start:\n" + "\n".join(f"  - {p}" for p in problems))
     fingerprint = config.fingerprint({name: info["digest"] for name, info in infos.items()})
@@ -85,6 +102,43 @@ def writable_problem(out: Path) -> str | None:
     if not os.access(probe, os.W_OK | os.X_OK):
         return f"--out {out}: {probe} is not writable; choose a directory you can write to"
     return None
+
+
+def expected_bytes(config: CampaignConfig, infos: dict[str, dict[str, Any]], out: Path) -> int:
+    """Bytes the runs of `config` not yet stored in `out` will take (an over-estimate).
+
+    Args:
+        config: the campaign.
+        infos: `experiments.surfaces.surface_info` by surface name (its ``budget``).
+        out: the campaign directory; runs whose sidecar is already there are not counted.
+    """
+    from experiments.store import CampaignStore
+    from experiments.units import plan_units
+
+    store = CampaignStore(out)
+    per_step = _STEP_BYTES.get(config.mover.name, _STEP_BYTES["rover"])
+    total = 0
+    for unit in plan_units(config):
+        if unit.surface not in infos:
+            continue
+        steps = config.walk.steps + 1 + int(infos[unit.surface]["budget"])
+        missing = sum(1 for key in unit.runs() if not store.paths(key)[2].exists())
+        total += missing * (_RUN_BYTES + steps * per_step)
+    return total
+
+
+def disk_problem(config: CampaignConfig, infos: dict[str, dict[str, Any]], out: Path) -> str | None:
+    """Why the file system of `out` cannot hold the campaign's results, or None."""
+    out = out.expanduser()
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    needed = expected_bytes(config, infos, out)
+    free = shutil.disk_usage(probe).free
+    if needed <= free:
+        return None
+    return (f"the results need ~{needed / _MB:.1f} MB in {probe}, {free / _MB:.1f} MB free; "
+            "free space or choose another --out")
 
 
 def _one_line(exc: BaseException) -> str:

@@ -8,6 +8,7 @@ Layout of a campaign directory::
     runs/<surface>/<policy>/trialNNN.parquet       tidy per-step records (costal.records.COLUMNS
                                                    without the wall-clock column fit_s)
     runs/<surface>/<policy>/trialNNN.traj.parquet  every leg's (t_s, x_m, y_m, z_m) trajectory
+                                                   (and yaw_rad, for the rover)
     runs/<surface>/<policy>/trialNNN.json          sidecar: identity, metrics, error, sha256 of
                                                    both Parquet files, timing (fit_s per step)
     report/                           written by `costal report`
@@ -80,11 +81,26 @@ def _parquet_bytes(frame: pd.DataFrame) -> bytes:
 
 
 def trajectory_frame(trajectories: list[np.ndarray]) -> pd.DataFrame:
-    """Legs' `(k, 4)` `(t, x, y, z)` arrays -> one long table with a ``leg`` column."""
-    parts = [np.column_stack([np.full(len(t), j, dtype=float), np.asarray(t, dtype=float).reshape(-1, 4)])
-             for j, t in enumerate(trajectories)]
-    data = np.concatenate(parts) if parts else np.zeros((0, 5))
-    frame = pd.DataFrame(data, columns=list(TRAJECTORY_COLUMNS))
+    """Legs' `(k, 4)` `(t, x, y, z)` arrays -> one long table with a ``leg`` column.
+
+    Legs of a mover that knows the heading are `(k, 5)` (`costal.movers.base.LegResult`): the
+    fifth column is kept as ``yaw_rad``.
+
+    Raises:
+        DataError: a leg is not `(k, 4)` / `(k, 5)`, or legs of one run disagree in width.
+    """
+    legs = [np.asarray(t, dtype=float) for t in trajectories]
+    widths = {t.shape[1] for t in legs if t.ndim == 2 and len(t)}
+    bad = [j for j, t in enumerate(legs) if t.ndim != 2 or t.shape[1] not in (4, 5)]
+    if bad or len(widths) > 1:
+        shapes = sorted({t.shape for t in legs}, key=str)
+        raise DataError(f"leg trajectories must all be (k, 4) (t, x, y, z) or all (k, 5) with yaw, got shapes "
+                        f"{shapes}; this is a mover bug, report it with the run id")
+    width = widths.pop() if widths else 4
+    columns = list(TRAJECTORY_COLUMNS) + (["yaw_rad"] if width == 5 else [])
+    parts = [np.column_stack([np.full(len(t), j, dtype=float), t]) for j, t in enumerate(legs) if len(t)]
+    data = np.concatenate(parts) if parts else np.zeros((0, len(columns)))
+    frame = pd.DataFrame(data, columns=columns)
     return frame.astype({"leg": "int32"})
 
 

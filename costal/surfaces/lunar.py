@@ -111,7 +111,7 @@ def surface_from_geotiffs(
     window = target_raster.values[rows, cols]
     if np.isnan(window).any():
         raise DataError(
-            f"{name}: the window holds {int(np.isnan(window).sum())} nodata target pixels; "
+            f"{name}: the window holds {int(np.isnan(window).sum())} non-finite or nodata target pixels; "
             "choose another centre (centre_xy_m) or a smaller half_width_km"
         )
     xs, ys = target_raster.centres()

@@ -85,3 +85,14 @@ def test_run_with_rover_renders_video_and_still(tmp_path, capsys):
     frames = iio.imread(tmp_path / "v.mp4")
     assert frames.ndim == 4 and frames.shape[0] > 10
     assert iio.imread(tmp_path / "s.png").std() > 10
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--budget", "x"], "argument --budget: invalid int value: 'x'"),
+    (["run", "--surface", "parabola"], "the following arguments are required: --out"),
+    (["launch"], "invalid choice: 'launch'"),
+])
+def test_argument_errors_are_one_line(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "usage:" not in err
