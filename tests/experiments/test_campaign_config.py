@@ -19,7 +19,7 @@ def test_presets_paper_and_quick():
     paper = load_campaign("paper")
     assert [s.name for s in paper.surfaces] == ["parabola", "townsend", "lunar"]
     assert paper.policies == PAPER_POLICIES
-    assert paper.trials == 10 and paper.mover.name == "kinematic" and paper.fit.preset == "paper"
+    assert paper.trials == 10 and paper.mover.name == "kinematic" and paper.fit.preset == "faithful"
     assert paper.run_count == 240
     quick = load_campaign("quick")
     assert quick.mover.name == "rover"
