@@ -212,15 +212,16 @@ def _move_all(mover: Mover, runs: list[_Run], requests: list[MoveRequest]) -> li
     try:
         return list(mover.move_many(requests))
     except CostalError:
-        pass  # find the run whose leg failed: drive them one by one
-    legs: list[Leg | None] = []
-    for run, request in zip(runs, requests):
-        try:
-            legs.extend(mover.move_many([request]))
-        except CostalError as exc:
-            run.error = f"{mover.name} mover failed: {' '.join(str(exc).split())}"
-            legs.append(None)
-    return legs
+        # Find the run whose leg failed: drive the legs one by one.
+        return [_move_one(mover, run, request) for run, request in zip(runs, requests)]
+
+
+def _move_one(mover: Mover, run: _Run, request: MoveRequest) -> Leg | None:
+    try:
+        return mover.move_many([request])[0]
+    except CostalError as exc:
+        run.error = f"{mover.name} mover failed: {' '.join(str(exc).split())}"
+        return None
 
 
 def _fit_and_score(surface: Surface, runs: list[_Run], learner: Learner, config: LoopConfig) -> None:
