@@ -43,6 +43,7 @@ def add_campaign_parser(subparsers: argparse._SubParsersAction) -> None:  # type
     p.add_argument("--force", action="store_true", help="discard what DIR holds and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-render", action="store_true", help="skip the [render] request (it never changes results)")
+    p.add_argument("--no-report", action="store_true", help="do not write DIR/report when the campaign completes")
     p.add_argument("--dry-run", action="store_true", help="validate and show the plan; run nothing")
     p.set_defaults(handler=cmd_campaign)
 
@@ -130,6 +131,11 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         print(f"  {line}", file=sys.stderr)
     if summary.errors:
         print("rerun the same command to retry the units that failed", file=sys.stderr)
+    if summary.complete and not args.no_report:
+        from experiments.report import write_report
+
+        written = write_report(Path(summary.out))
+        print(f"report: {len(written)} files in {Path(summary.out) / 'report'}")
     return 0 if summary.complete and not summary.failed else 1
 
 
