@@ -97,7 +97,7 @@ def test_bad_callable_is_reported():
     with pytest.raises(InputError, match="one value per point"):
         surface_from_function("bad", lambda a, b: np.zeros(3), lo=0.0, hi=1.0, dx=0.5)
     with pytest.raises(InputError, match="non-finite"):
-        surface_from_function("bad", lambda a, b: a / 0.0 * 0.0, lo=0.0, hi=1.0, dx=0.5)
+        surface_from_function("bad", lambda a, b: np.full_like(a, np.nan), lo=0.0, hi=1.0, dx=0.5)
 
 
 def test_registry_contract():

@@ -56,7 +56,7 @@ def test_config_is_frozen_and_keyword_only() -> None:
 
 def test_unknown_preset_lists_the_options() -> None:
     assert preset("fast") is FAST
-    with pytest.raises(ModelInputError, match=r"Unknown fit preset 'papr'; choose one of \['fast', 'paper'\]"):
+    with pytest.raises(ModelInputError, match=r"Unknown fit preset 'papr'; choose one of \['faithful', 'fast', 'paper'\]"):
         preset("papr")
 
 
