@@ -25,7 +25,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``costal`` console script."""
     from costal.commands import build_parser
 
-    parser = build_parser()
+    return run_command(build_parser(), argv)
+
+
+def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
+    """Parse `argv`, run the chosen handler, and turn `CostalError`s into one-line messages.
+
+    Shared by ``costal`` and ``python -m experiments`` so both report errors the same way.
+    """
     warnings.showwarning = _show_warning
     start = time.perf_counter()
     try:
@@ -38,9 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"costal: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("costal: interrupted", file=sys.stderr)
+        print("costal: interrupted; rerun the same command to resume a campaign", file=sys.stderr)
         return 130
-    if code == 0 and args.command == "run":
+    if code == 0 and getattr(args, "command", None) == "run":
         print(f"wall time {time.perf_counter() - start:.1f} s")
     return int(code or 0)
 

@@ -170,22 +170,11 @@ def main(argv: list[str] | None = None) -> int:
     Useful before the package is installed (entry points are registered on install) and for
     launching campaigns from job scripts. Errors print as ``costal`` prints them.
     """
-    from costal.cli import EXIT_USAGE, _one_line
-    from costal.errors import CostalError
+    from costal.cli import run_command
+    from costal.commands import OneLineParser
 
-    parser = argparse.ArgumentParser(prog="python -m experiments", description="costal campaigns and reports")
+    parser = OneLineParser(prog="python -m experiments", description="costal campaigns and reports")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     add_campaign_parser(sub)
     add_report_parser(sub)
-    args = parser.parse_args(argv)
-    if not hasattr(args, "handler"):
-        parser.print_help()
-        return EXIT_USAGE
-    try:
-        return int(args.handler(args) or 0)
-    except CostalError as exc:
-        print(f"costal: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("costal: interrupted; rerun the same command to resume", file=sys.stderr)
-        return 130
+    return run_command(parser, argv)
