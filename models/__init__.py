@@ -1,7 +1,8 @@
 """models: batched exact GP regression, the learner of Akins et al. (cost-aware active learning).
 
 `GPLearner(PAPER)` is the paper's learner (gpytorch `ExactGP`, refit from defaults with 100 Adam
-steps); `GPLearner(FAST)` is the same model on a plain-torch backend with a warm start. Both fit
+steps); `GPLearner(FAST)` is the same model on a plain-torch backend, warm-started and fitted
+by per-member BFGS. Both fit
 `B` independent data sets at once. This package knows nothing of robots or of `costal`.
 Importing it does no work beyond importing torch and gpytorch.
 """

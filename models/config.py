@@ -3,8 +3,9 @@
 `PAPER` is the learner of Akins et al. (cost-aware active learning): hyperparameters refit from
 gpytorch's default initialisation at every step, Adam with `lr=0.1` for exactly 100 iterations on
 the exact marginal log likelihood, float32. `FAST` trades that from-scratch ritual for a warm
-start from the previous step and 30 iterations; `benchmarks/bench_decision.py` measures what it
-buys.
+start from the previous step and a quasi-Newton fit to convergence inside the set the paper's
+schedule can reach; `benchmarks/bench_decision.py` and `benchmarks/bench_campaign.py` measure
+what it buys and what it changes.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import torch
 
 from models.errors import ModelInputError
 
-Optimizer = Literal["adam", "lbfgs"]
+Optimizer = Literal["adam", "lbfgs", "bfgs"]
 DType = Literal["float32", "float64"]
 Backend = Literal["gpytorch", "fast"]
 
@@ -45,19 +46,31 @@ class FitConfig:
     Args:
         iterations: optimizer iterations per fit (the maximum when `tolerance` is set).
         lr: Adam step size in raw (softplus-inverse) parameter space; for L-BFGS the initial
-            step length of the strong-Wolfe line search, where 1.0 is the usual choice.
-        optimizer: "adam" (elementwise, so a batched fit equals independent fits) or "lbfgs"
-            (one line search over the summed batch loss, so batch members are coupled).
+            step length of the strong-Wolfe line search, where 1.0 is the usual choice; unused
+            by "bfgs", whose first trial step is always the full quasi-Newton step.
+        optimizer: "adam" (elementwise, so a batched fit equals independent fits), "lbfgs"
+            (one line search over the summed batch loss, so batch members are coupled) or
+            "bfgs" (fast backend only: quasi-Newton per member, started from the inverse Fisher
+            information, with its own backtracking line search, so members are independent).
         dtype: floating-point precision of the whole fit and prediction.
         warm_start: start from the `init` hyperparameters passed to `fit` (gpytorch defaults
             when none are passed) instead of always starting from the defaults.
+        cold_restart: with `warm_start`, a member whose `init` covariance cannot be factorised
+            on the new data (a point added next to another under near-zero noise) starts from
+            the defaults instead of failing.
         backend: "gpytorch" (the paper's `ExactGP` model) or "fast" (the same model in plain
             torch with closed-form gradients).
         device: torch device string; "cuda" works when available and is never required.
         tolerance: with Adam, stop a batch member once its relative loss change
             `|L_k - L_{k-1}| / max(|L_k|, |L_{k-1}|, 1)` falls to `tolerance` or below;
             `None` runs every iteration. With L-BFGS it is torch's `tolerance_change` on the
-            summed batch loss, and torch's own stopping rules apply even when `None`.
+            summed batch loss, and torch's own stopping rules apply even when `None`. With
+            "bfgs", stop a member once its predicted or accepted loss change is that small
+            (relative); it also stops when its line search cannot lower the loss.
+        raw_bound: with "bfgs", keep every raw parameter (the mean and the softplus-inverse
+            of each positive one) within `[-raw_bound, raw_bound]` of gpytorch's default zero;
+            `None` leaves them free. 10 is the set the paper's schedule can reach, as each
+            Adam step moves a raw value by about `lr` at most (100 x 0.1).
         max_jitter_tries: how many times a failed Cholesky factorisation is retried with
             diagonal jitter growing tenfold (gpytorch's `cholesky_max_tries`) before the
             batch member counts as failed.
@@ -68,9 +81,11 @@ class FitConfig:
     optimizer: Optimizer = "adam"
     dtype: DType = "float32"
     warm_start: bool = False
+    cold_restart: bool = False
     backend: Backend = "gpytorch"
     device: str = "cpu"
     tolerance: float | None = None
+    raw_bound: float | None = None
     max_jitter_tries: int = 3
 
     def __post_init__(self) -> None:
@@ -90,6 +105,26 @@ class FitConfig:
         if not isinstance(self.warm_start, bool):
             raise ModelInputError(
                 f"FitConfig.warm_start must be True or False, got {self.warm_start!r}."
+            )
+        if self.optimizer == "bfgs" and self.backend != "fast":
+            raise ModelInputError(
+                f"FitConfig.optimizer {self.optimizer!r} needs backend='fast' (it uses the fast backend's "
+                f"closed-form Fisher information), got backend={self.backend!r}."
+            )
+        if self.raw_bound is not None:
+            if not (_is_number(self.raw_bound) and math.isfinite(self.raw_bound) and self.raw_bound > 0):
+                raise ModelInputError(
+                    f"FitConfig.raw_bound must be None (no box) or a finite number > 0 such as 10, "
+                    f"got {self.raw_bound!r}."
+                )
+            if self.optimizer != "bfgs":
+                raise ModelInputError(
+                    f"FitConfig.raw_bound boxes the 'bfgs' optimizer only, got optimizer={self.optimizer!r}; "
+                    f"set raw_bound=None."
+                )
+        if not isinstance(self.cold_restart, bool):
+            raise ModelInputError(
+                f"FitConfig.cold_restart must be True or False, got {self.cold_restart!r}."
             )
         self._check_device()
         if self.tolerance is not None and not (
@@ -141,20 +176,33 @@ class FitConfig:
 PAPER = FitConfig()
 """The paper's learner: gpytorch, defaults every step, Adam lr=0.1, 100 iterations, float32."""
 
-FAST = FitConfig(backend="fast", warm_start=True, iterations=30)
-"""The paper's model and Adam schedule on the fast backend, warm-started, 30 iterations.
+FAST = FitConfig(
+    backend="fast",
+    optimizer="bfgs",
+    warm_start=True,
+    cold_restart=True,
+    iterations=50,
+    tolerance=1e-5,
+    raw_bound=10.0,
+)
+"""The paper's model on the fast backend: warm-started from the previous step, fitted by
+per-member BFGS to a relative loss change of 1e-5 (at most 50 loss evaluations), with every raw
+parameter kept within +-10 of the defaults.
 
-Chosen by measurement on Townsend active-learning runs (16 seeds, max-variance sampling from
-n = 11 to 155 on the 21 x 21 grid, 2320 decisions, each compared with the paper's fit of the
-same data): warm Adam with 30 iterations reached a median loss 0.002 below the paper's
-100 cold iterations (p90 0.006 above), and its choice kept on average 94% of the largest
-posterior variance under the paper's model (62% picked the identical point). Fewer iterations
-(10, 20), a smaller lr (0.03) or an early stop (tolerance 1e-3, 1e-4) were as fast or faster
-but left worse tails (down to 18-34% of the variance in the worst 5%); warm or cold L-BFGS
-failed its float32 Cholesky on most late steps (line-search probes near the noise floor); cold
-Adam with tolerance 1e-5 stayed closest to the paper but still ran 85 iterations. One decision
-at n = 155, m = 625 takes about a quarter of the paper's time (`benchmarks/bench_decision.py`).
-Without `init` (the first step) it starts from gpytorch's defaults with only 30 iterations.
+Why each part (measured on the full `paper` campaign, 240 runs, against `FAITHFUL`, same seeds;
+`benchmarks/bench_campaign.py` prints every metric side by side):
+- BFGS from the inverse Fisher information: a warm start usually accepts the first step and
+  stops after 1-2 loss evaluations (mean 1.9 per member per step on the Lunar surface, where
+  warm Adam needed its full 30), each about as costly as an Adam iteration.
+- `raw_bound=10`: the paper's 100 Adam steps of lr 0.1 reach at most about 10 from the defaults,
+  and its results depend on that. Unboxed, the marginal likelihood's optimum runs off (Parabola
+  outputscale raw 35-146, crater lengthscales above 13), and e_c on the crater rose from 0.079
+  to 0.103 and Parabola i_c from 0.35 to 0.58; boxed, e_c is 0.083 / 0.082 / 0.248 against
+  0.079 / 0.082 / 0.263 (Lunar / Parabola / Townsend).
+- `cold_restart`: a warm start from a fit at near-zero noise can be singular once the next
+  point is added; that member refits from the defaults instead of failing.
+Without `init` (a run's first fit) it starts from gpytorch's defaults and converges the same way,
+which costs more evaluations (20-50 at n = 11).
 """
 
 FAITHFUL = FitConfig(backend="fast")

@@ -12,7 +12,13 @@ and its gradient is closed-form (R&W eq. 5.9), with `W = alpha alpha^T - K^-1`:
 
     d loss / d theta = -tr(W dK/d theta) / (2 n),    d loss / d c = -sum(alpha) / n,
 
-chained through the softplus constraints (`d softplus(x) / dx = sigmoid(x)`). One Cholesky
+chained through the softplus constraints (`d softplus(x) / dx = sigmoid(x)`). The Fisher
+information (the expected Hessian of the loss, R&W eq. 5.9's companion, used by the scoring
+optimiser in `models/fast_fit.py`) is
+
+    F_ij = tr(K^-1 dK/d theta_i K^-1 dK/d theta_j) / (2 n),    F_cc = 1^T K^-1 1 / n,
+
+with zero mean-kernel cross terms, chained through the constraints the same way. One Cholesky
 factorisation, one triangular inverse and a handful of elementwise passes per iteration replace
 gpytorch's graph of several hundred small operations, which is where a 110-point fit spends
 its time.
@@ -41,6 +47,8 @@ class Evaluation:
         chol: `(B, n, n)` lower Cholesky factor of the (jittered) training covariance.
         alpha: `(B, n)` `K^-1 (y - c)`.
         failed: `(B,)` bool, members whose covariance was non-finite or not factorisable.
+        fisher: `(B, d + 3, d + 3)` Fisher information of `loss` w.r.t. raw parameters, or
+            `None` if not asked.
     """
 
     loss: torch.Tensor
@@ -48,6 +56,7 @@ class Evaluation:
     chol: torch.Tensor
     alpha: torch.Tensor
     failed: torch.Tensor
+    fisher: torch.Tensor | None = None
 
 
 def _replace_failed(matrix: torch.Tensor, failed: torch.Tensor) -> torch.Tensor:
@@ -64,6 +73,7 @@ def evaluate(
     *,
     max_jitter_tries: int,
     with_grad: bool,
+    with_fisher: bool = False,
     skip: torch.Tensor | None = None,
 ) -> Evaluation:
     """Loss (and optionally gradient) of `B` independent GPs.
@@ -78,6 +88,7 @@ def evaluate(
         y: `(B, n)` training targets.
         max_jitter_tries: Cholesky retries with growing jitter before a member fails.
         with_grad: also compute the gradient.
+        with_fisher: also compute the Fisher information (implies `with_grad`).
         skip: `(B,)` bool, members already known to have failed; they are not factorised.
 
     Returns:
@@ -105,7 +116,7 @@ def evaluate(
     loss = (quad + 2 * logdet + n * _LOG_2PI) * (0.5 / n)
     failed = failed | ~torch.isfinite(loss)
     loss = loss.masked_fill(failed, math.nan)
-    if not with_grad:
+    if not (with_grad or with_fisher):
         return Evaluation(
             loss=loss, grad=None, chol=chol, alpha=alpha.view(batch, n), failed=failed
         )
@@ -128,9 +139,49 @@ def evaluate(
     d_mll = torch.cat(
         [2 * d_mean[:, None], d_lengthscale, d_outputscale[:, None], d_noise[:, None]], dim=1
     )
-    d_mll[:, 1:] *= torch.sigmoid(theta[:, 1:])
+    chain = torch.sigmoid(theta[:, 1:])
+    d_mll[:, 1:] *= chain
     grad = d_mll.mul_(-0.5 / n)
-    return Evaluation(loss=loss, grad=grad, chol=chol, alpha=alpha.view(batch, n), failed=failed)
+    fisher = None
+    if with_fisher:
+        fisher = _fisher_information(cov_inv, corr, z, lengthscale, outputscale, noise, chain)
+    return Evaluation(
+        loss=loss, grad=grad, chol=chol, alpha=alpha.view(batch, n), failed=failed, fisher=fisher
+    )
+
+
+def _fisher_information(
+    cov_inv: torch.Tensor,
+    corr: torch.Tensor,
+    z: torch.Tensor,
+    lengthscale: torch.Tensor,
+    outputscale: torch.Tensor,
+    noise: torch.Tensor,
+    chain: torch.Tensor,
+) -> torch.Tensor:
+    """`(B, d + 3, d + 3)` Fisher information of the per-point loss w.r.t. raw parameters.
+
+    With `A_i = K^-1 dK/d p_i` for the kernel parameters `p = (l_1..l_d, s, sigma^2)`,
+    `F_ij = tr(A_i A_j) / (2 n) = sum(A_i * A_j^T) / (2 n)`: `d` batched matrix products and
+    one small product of the flattened `A`s.
+    """
+    batch, n, dim = z.shape
+    # dK/dl_j = s R D_j / l_j (see the gradient above), so A_lj = K^-1 dK/dl_j costs one
+    # matrix product each; dK/ds = R = (K - sigma^2 I) / s and dK/d sigma^2 = I give
+    # A_s = (I - sigma^2 K^-1) / s and A_noise = K^-1 without one.
+    diff_sq = (z[:, :, None, :] - z[:, None, :, :]).square_().permute(0, 3, 1, 2)
+    scale = (outputscale[:, None] / lengthscale)[:, :, None, None]
+    eye = torch.eye(n, dtype=z.dtype, device=z.device)
+    a_outputscale = (eye - noise[:, None, None] * cov_inv) / outputscale[:, None, None]
+    products = torch.cat(
+        [cov_inv[:, None] @ (corr[:, None] * diff_sq * scale), a_outputscale[:, None], cov_inv[:, None]],
+        dim=1,
+    )
+    kernel = (products.flatten(2) @ products.mT.flatten(2).mT).mul_(0.5 / n)
+    fisher = torch.zeros(batch, dim + 3, dim + 3, dtype=z.dtype, device=z.device)
+    fisher[:, 0, 0] = cov_inv.sum(dim=(-2, -1)) / n
+    fisher[:, 1:, 1:] = kernel * chain[:, :, None] * chain[:, None, :]
+    return fisher
 
 
 class FastPosterior:

@@ -16,9 +16,11 @@ from models import validation
 from models.config import PAPER, FitConfig
 from models.errors import ModelInputError
 from models.fast_fit import fit_fast
+from models.fast_gp import evaluate
 from models.fitted import FittedGP, Posterior
 from models.gpytorch_fit import fit_gpytorch
 from models.hyperparameters import Hyperparameters
+from models.parametrisation import default_theta, hyperparameters_from_theta, theta_from_hyperparameters
 
 BackendFit = Callable[..., FittedGP]
 _BACKENDS: dict[str, BackendFit] = {"gpytorch": fit_gpytorch, "fast": fit_fast}
@@ -74,10 +76,31 @@ class GPLearner:
         start = validation.initial_hyperparameters(
             init, warm_start=cfg.warm_start, batch_size=x_t.shape[0], dim=x_t.shape[2]
         )
+        if start is not None and cfg.cold_restart:
+            start = _restart_unusable(start, x_t, y_t, cfg)
         return _BACKENDS[cfg.backend](x_t, y_t, config=cfg, init=start)
 
     def __repr__(self) -> str:
         return f"GPLearner({self._config!r})"
+
+
+def _restart_unusable(
+    init: Hyperparameters, X: torch.Tensor, y: torch.Tensor, config: FitConfig
+) -> Hyperparameters:
+    """`init` with the members whose covariance cannot be factorised on `(X, y)` replaced by
+    gpytorch's defaults (both backends share the model, so the fast evaluation decides)."""
+    theta = theta_from_hyperparameters(init, dtype=X.dtype, device=X.device)
+    probe = evaluate(theta, X, y, max_jitter_tries=config.max_jitter_tries, with_grad=False)
+    if not bool(probe.failed.any()):
+        return init
+    defaults = hyperparameters_from_theta(default_theta(X.shape[0], X.shape[2], dtype=X.dtype, device=X.device))
+    failed = probe.failed.cpu().numpy()
+
+    def pick(name: str) -> np.ndarray:
+        mine, default = getattr(init, name), getattr(defaults, name)
+        return np.where(failed.reshape((-1,) + (1,) * (mine.ndim - 1)), default, mine)
+
+    return Hyperparameters(**{name: pick(name) for name in ("mean", "lengthscale", "outputscale", "noise")})
 
 
 class _StackedPosterior:

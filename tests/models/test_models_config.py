@@ -28,7 +28,7 @@ def test_paper_preset_is_the_papers_learner() -> None:
         ("iterations", True, "FitConfig.iterations must be an int >= 1"),
         ("lr", 0.0, "FitConfig.lr must be a finite number > 0"),
         ("lr", float("nan"), "FitConfig.lr must be a finite number > 0"),
-        ("optimizer", "sgd", "FitConfig.optimizer must be one of ['adam', 'lbfgs'], got 'sgd'"),
+        ("optimizer", "sgd", "FitConfig.optimizer must be one of ['adam', 'lbfgs', 'bfgs'], got 'sgd'"),
         ("dtype", "float16", "FitConfig.dtype must be one of ['float32', 'float64'], got 'float16'"),
         ("backend", "keops", "FitConfig.backend must be one of ['gpytorch', 'fast'], got 'keops'"),
         ("warm_start", 1, "FitConfig.warm_start must be True or False"),
