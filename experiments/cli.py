@@ -38,6 +38,7 @@ def add_campaign_parser(subparsers: argparse._SubParsersAction) -> None:  # type
     p.add_argument("--policies", help="override the policies, comma-separated (e.g. constrained:2,normalized)")
     p.add_argument("--seed", metavar="N", help="override the campaign seed")
     p.add_argument("--budget", metavar="N", help="override the active-learning iterations per run")
+    p.add_argument("--fit", metavar="PRESET", help="override the fitting preset: paper, faithful or fast")
     p.add_argument("--workers", metavar="N", help="local worker processes (default: one per core; 0: in this process)")
     p.add_argument("--scheduler", help="run on a Dask distributed cluster at ADDRESS (tcp://host:8786 or a scheduler file)")
     p.add_argument("--force", action="store_true", help="discard what DIR holds and start over")
@@ -105,7 +106,7 @@ def load_from_args(args: argparse.Namespace):  # -> CampaignConfig
     config = load_campaign(args.config if args.config is not None else args.preset)
     return config.with_overrides(
         trials=args.trials, surfaces=_split(args.surfaces), policies=_split(args.policies),
-        mover=args.mover, seed=args.seed, budget=args.budget,
+        mover=args.mover, seed=args.seed, budget=args.budget, fit=args.fit,
     )
 
 

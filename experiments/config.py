@@ -269,12 +269,13 @@ class CampaignConfig:
         mover: str | None = None,
         seed: int | None = None,
         budget: int | None = None,
+        fit: str | None = None,
     ) -> "CampaignConfig":
         """This campaign with command-line overrides applied (None keeps the value).
 
         Surfaces named in `surfaces` keep their options from this configuration. A `mover`
         that differs from the configured one drops the configured mover's options (they belong
-        to the other mover).
+        to the other mover). A `fit` preset name replaces the fit options, overrides included.
         """
         changes: dict[str, Any] = {}
         if trials is not None:
@@ -290,6 +291,8 @@ class CampaignConfig:
             changes["seed"] = seed
         if budget is not None:
             changes["budget"] = budget
+        if fit is not None:
+            changes["fit"] = FitSpec(preset=fit)
         render = self.render
         if render is not None and ("surfaces" in changes or "policies" in changes or "trials" in changes):
             # The render request follows the campaign: drop choices the overrides removed.

@@ -191,18 +191,18 @@ parameter kept within +-10 of the defaults.
 
 Why each part (measured on the full `paper` campaign, 240 runs, against `FAITHFUL`, same seeds;
 `benchmarks/bench_campaign.py` prints every metric side by side):
-- BFGS from the inverse Fisher information: a warm start usually accepts the first step and
-  stops after 1-2 loss evaluations (mean 1.9 per member per step on the Lunar surface, where
-  warm Adam needed its full 30), each about as costly as an Adam iteration.
+- BFGS from the Fisher information: a warm start usually accepts the first step and stops
+  after 1-2 loss evaluations (mean 2.6 per member per step on a Lunar unit, p90 5, where warm
+  Adam ran 30), each about as costly as an Adam iteration.
 - `raw_bound=10`: the paper's 100 Adam steps of lr 0.1 reach at most about 10 from the defaults,
   and its results depend on that. Unboxed, the marginal likelihood's optimum runs off (Parabola
-  outputscale raw 35-146, crater lengthscales above 13), and e_c on the crater rose from 0.079
-  to 0.103 and Parabola i_c from 0.35 to 0.58; boxed, e_c is 0.083 / 0.082 / 0.248 against
-  0.079 / 0.082 / 0.263 (Lunar / Parabola / Townsend).
+  outputscale raw 35-146, crater lengthscales above 13): mean e_c on the crater rose from 0.079
+  to 0.103 and Parabola i_c from 0.35 to 0.58. Boxed, mean e_c is 0.080 / 0.082 / 0.249
+  against 0.079 / 0.082 / 0.263 (Lunar / Parabola / Townsend).
 - `cold_restart`: a warm start from a fit at near-zero noise can be singular once the next
   point is added; that member refits from the defaults instead of failing.
 Without `init` (a run's first fit) it starts from gpytorch's defaults and converges the same way,
-which costs more evaluations (20-50 at n = 11).
+which costs more evaluations (13-30 at n = 11).
 """
 
 FAITHFUL = FitConfig(backend="fast")

@@ -27,7 +27,7 @@ def test_bench_campaign_quick_compares_presets_side_by_side(tmp_path: Path) -> N
     assert re.search(r"faithful +[\d.]+ s  \(16 ok, 0 failed\)", out)
     assert re.search(r"fast +[\d.]+ s  \(16 ok, 0 failed\)", out)
     ratios = re.search(r"wall time ratios \(slowest / preset\): faithful ([\d.]+)x, fast ([\d.]+)x", out)
-    assert ratios and max(float(ratios.group(1)), float(ratios.group(2))) == 1.0
+    assert ratios and min(float(ratios.group(1)), float(ratios.group(2))) == 1.0  # the slowest, against itself
     for metric in ("e_c", "e_n", "i_c", "d_c", "e_dc", "e_ic"):
         block = out.split(f"\n{metric} (mean over trials)\n")[1]
         header = block.splitlines()[0].split()

@@ -27,6 +27,18 @@ def test_overrides_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFix
     assert "1 surface(s) x 2 policies x 1 trial(s) = 2 runs" in out and "mover kinematic" in out
 
 
+def test_fit_override_replaces_the_preset_and_its_overrides(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    toml = tmp_path / "tiny.toml"
+    toml.write_text(TINY_TOML)  # [fit] preset = "paper" with iterations = 10
+    assert main(["campaign", str(toml), "--out", str(tmp_path / "a"), "--dry-run"]) == 0
+    assert "fit paper {'iterations': 10}" in capsys.readouterr().out
+    assert main(["campaign", str(toml), "--fit", "fast", "--out", str(tmp_path / "b"), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "fit fast" in out and "iterations" not in out
+    assert main(["campaign", str(toml), "--fit", "slowest", "--out", str(tmp_path / "c"), "--dry-run"]) == 2
+    assert "[fit] preset 'slowest' is unknown; choose one of: faithful, fast, paper" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("argv, message", [
     (["campaign", "--out", "x"], "exactly one of CONFIG.toml or --preset"),
     (["campaign", "--preset", "paper", "--out", "x", "--policies", "warp:9"], "unknown policy 'warp'"),
