@@ -61,7 +61,9 @@ def main() -> int:
         start = time.perf_counter()
         summary = run_campaign(config, out, executor=make_executor(workers=args.workers), force=True, progress=False)
         walls[name] = time.perf_counter() - start
-        print(f"{name:9s} {walls[name]:8.1f} s  ({summary.ok} ok, {summary.failed} failed)", flush=True)
+        fit = config.fit.config()
+        print(f"{name:9s} {walls[name]:8.1f} s  ({summary.ok} ok, {summary.failed} failed)  "
+              f"[{fit.backend} backend, {fit.optimizer}, {fit.dtype}, device: {fit.device}]", flush=True)
         metrics = load_results(out).metrics
         table = metrics.groupby(["surface", "policy"])[list(METRICS)].mean()
         table.columns = pd.MultiIndex.from_product([[name], table.columns])

@@ -44,7 +44,8 @@ class FitConfig:
     """How a GP's hyperparameters are fitted.
 
     Args:
-        iterations: optimizer iterations per fit (the maximum when `tolerance` is set).
+        iterations: optimizer iterations per fit (the maximum when `tolerance` is set); for
+            "bfgs", trial points evaluated per member (a rejected line-search step counts).
         lr: Adam step size in raw (softplus-inverse) parameter space; for L-BFGS the initial
             step length of the strong-Wolfe line search, where 1.0 is the usual choice; unused
             by "bfgs", whose first trial step is always the full quasi-Newton step.

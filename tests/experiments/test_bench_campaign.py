@@ -24,8 +24,8 @@ def test_bench_campaign_quick_compares_presets_side_by_side(tmp_path: Path) -> N
     assert result.returncode == 0, result.stdout + result.stderr
     out = result.stdout
     assert "campaign: 2 surfaces x 8 policies x 1 trials, budget 10" in out
-    assert re.search(r"faithful +[\d.]+ s  \(16 ok, 0 failed\)", out)
-    assert re.search(r"fast +[\d.]+ s  \(16 ok, 0 failed\)", out)
+    assert re.search(r"faithful +[\d.]+ s  \(16 ok, 0 failed\)  \[fast backend, adam, float32, device: cpu\]", out)
+    assert re.search(r"fast +[\d.]+ s  \(16 ok, 0 failed\)  \[fast backend, bfgs, float32, device: cpu\]", out)
     ratios = re.search(r"wall time ratios \(slowest / preset\): faithful ([\d.]+)x, fast ([\d.]+)x", out)
     assert ratios and min(float(ratios.group(1)), float(ratios.group(2))) == 1.0  # the slowest, against itself
     for metric in ("e_c", "e_n", "i_c", "d_c", "e_dc", "e_ic"):
