@@ -281,7 +281,9 @@ def fit_fast(
     Raises:
         ModelFitError: some members' covariance could not be factorised or their loss was not
             finite; `.failed` lists them. With Adam the healthy members finish first, so every
-            failure is reported; with L-BFGS the fit stops at the first failing evaluation.
+            failure is reported; with L-BFGS the fit stops at the first failing evaluation;
+            with BFGS only a member whose starting point fails counts (a failing trial point
+            is a rejected step).
     """
     start = time.perf_counter()
     batch, _, dim = X.shape
