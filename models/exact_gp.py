@@ -8,6 +8,8 @@ tensor storage. Fitting lives in `models/gpytorch_fit.py`.
 
 from __future__ import annotations
 
+from typing import Any
+
 import gpytorch
 import numpy as np
 import torch
@@ -72,7 +74,7 @@ class PaperExactGP(gpytorch.models.ExactGP):
         """`B`, the number of independent GPs."""
         return int(self.train_inputs[0].shape[0])
 
-    def raw_like(self) -> dict[str, object]:
+    def raw_like(self) -> dict[str, Any]:
         """`dtype` and `device` of the model's parameters, for building matching tensors."""
         raw = self.mean_module.raw_constant
         return {"dtype": raw.dtype, "device": raw.device}

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import torch
 
@@ -94,37 +95,74 @@ def evaluate(
     Returns:
         The evaluation; nothing raises on numerical failure, it is reported in `failed`.
     """
-    batch, n, dim = X.shape
-    mean, lengthscale, outputscale, noise = constrained(theta)
+    batch, n, _ = X.shape
+    params = constrained(theta)
+    factor = _factorise(X, params, max_jitter_tries=max_jitter_tries, skip=skip)
+    loss, alpha, failed = _loss(y, params[0], factor)
+    if not (with_grad or with_fisher):
+        return Evaluation(loss=loss, grad=None, chol=factor.chol, alpha=alpha.view(batch, n), failed=failed)
+    eye = torch.eye(n, dtype=X.dtype, device=X.device).expand(batch, n, n)
+    chol_inv = torch.linalg.solve_triangular(factor.chol, eye, upper=False)
+    cov_inv = chol_inv.mT @ chol_inv
+    chain = torch.sigmoid(theta[:, 1:])
+    grad = _gradient(params, factor, alpha, cov_inv, chain)
+    fisher = None
+    if with_fisher:
+        _, lengthscale, outputscale, noise = params
+        fisher = _fisher_information(cov_inv, factor.corr, factor.z, lengthscale, outputscale, noise, chain)
+    return Evaluation(
+        loss=loss, grad=grad, chol=factor.chol, alpha=alpha.view(batch, n), failed=failed, fisher=fisher
+    )
+
+
+class _Factor(NamedTuple):
+    """The training covariance of `B` members, factorised."""
+
+    corr: torch.Tensor  # (B, n, n) correlation R
+    z: torch.Tensor  # (B, n, d) inputs scaled by the lengthscales
+    chol: torch.Tensor  # (B, n, n) lower Cholesky factor of K (identity for failed members)
+    failed: torch.Tensor  # (B,) bool
+
+
+def _factorise(X: torch.Tensor, params: tuple[torch.Tensor, ...], *, max_jitter_tries: int,
+               skip: torch.Tensor | None) -> _Factor:
+    """`K = s R + sigma^2 I` and its jittered Cholesky factor; `skip` members are not factorised."""
+    _, lengthscale, outputscale, noise = params
     sq_dist, z, _ = scaled_sq_dist(X, X, lengthscale)
     corr = sq_dist.mul_(-0.5).exp_()
     cov = corr * outputscale[:, None, None]
     cov.diagonal(dim1=-2, dim2=-1).add_(noise[:, None])
-    skipping = skip is not None and bool(skip.any())
-    if skipping:
+    if skip is not None and bool(skip.any()):
         cov = _replace_failed(cov, skip)
+    else:
+        skip = None
     chol, failed = jittered_cholesky(cov, max_tries=max_jitter_tries)
-    if skipping:
+    if skip is not None:
         failed = failed | skip
     if bool(failed.any()):
         chol = _replace_failed(chol, failed)
+    return _Factor(corr=corr, z=z, chol=chol, failed=failed)
 
+
+def _loss(y: torch.Tensor, mean: torch.Tensor, factor: _Factor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """`(B,)` loss (NaN where failed), `(B, n, 1)` alpha, and the failures including a non-finite loss."""
+    batch, n = y.shape
     resid = (y - mean[:, None]).unsqueeze(-1)
-    alpha = torch.cholesky_solve(resid, chol)
-    logdet = chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
+    alpha = torch.cholesky_solve(resid, factor.chol)
+    logdet = factor.chol.diagonal(dim1=-2, dim2=-1).log().sum(-1)
     quad = (resid.mT @ alpha).view(batch)
     loss = (quad + 2 * logdet + n * _LOG_2PI) * (0.5 / n)
-    failed = failed | ~torch.isfinite(loss)
-    loss = loss.masked_fill(failed, math.nan)
-    if not (with_grad or with_fisher):
-        return Evaluation(
-            loss=loss, grad=None, chol=chol, alpha=alpha.view(batch, n), failed=failed
-        )
+    failed = factor.failed | ~torch.isfinite(loss)
+    return loss.masked_fill(failed, math.nan), alpha, failed
 
-    eye = torch.eye(n, dtype=X.dtype, device=X.device).expand(batch, n, n)
-    chol_inv = torch.linalg.solve_triangular(chol, eye, upper=False)
-    cov_inv = chol_inv.mT @ chol_inv
-    weighted = torch.baddbmm(cov_inv, alpha, alpha.mT, beta=-1.0).mul_(corr)  # W * R
+
+def _gradient(params: tuple[torch.Tensor, ...], factor: _Factor, alpha: torch.Tensor, cov_inv: torch.Tensor,
+              chain: torch.Tensor) -> torch.Tensor:
+    """`(B, d + 3)` gradient of the loss w.r.t. raw parameters (R&W eq. 5.9, chained through softplus)."""
+    _, lengthscale, outputscale, _ = params
+    batch, n, _ = alpha.shape
+    z = factor.z
+    weighted = torch.baddbmm(cov_inv, alpha, alpha.mT, beta=-1.0).mul_(factor.corr)  # W * R
     d_outputscale = weighted.sum(dim=(-2, -1))
     d_noise = (alpha.mT @ alpha).view(batch) - cov_inv.diagonal(dim1=-2, dim2=-1).sum(-1)
     # dR/dl_j = R * D_j / l_j with D_j,ik = (z_ij - z_kj)^2 the scaled squared distance along
@@ -139,15 +177,8 @@ def evaluate(
     d_mll = torch.cat(
         [2 * d_mean[:, None], d_lengthscale, d_outputscale[:, None], d_noise[:, None]], dim=1
     )
-    chain = torch.sigmoid(theta[:, 1:])
     d_mll[:, 1:] *= chain
-    grad = d_mll.mul_(-0.5 / n)
-    fisher = None
-    if with_fisher:
-        fisher = _fisher_information(cov_inv, corr, z, lengthscale, outputscale, noise, chain)
-    return Evaluation(
-        loss=loss, grad=grad, chol=chol, alpha=alpha.view(batch, n), failed=failed, fisher=fisher
-    )
+    return d_mll.mul_(-0.5 / n)
 
 
 def _fisher_information(

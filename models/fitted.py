@@ -20,11 +20,6 @@ class Posterior(Protocol):
     dtype: torch.dtype
     device: torch.device
 
-    @property
-    def posterior(self) -> Posterior:
-        """The backend's predictor, on tensors; `predict` is the checked numpy interface."""
-        return self._posterior
-
     def predict(self, Xc: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """`(B, m, d)` candidates -> `(B, m)` latent posterior mean and variance."""
         ...

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from typing import Any, TypeAlias
 
 import gpytorch
 import numpy as np
@@ -25,7 +26,7 @@ from models.hyperparameters import Hyperparameters
 from models.linalg import jittered_cholesky
 from models.optim import settled
 
-_MLL = gpytorch.mlls.ExactMarginalLogLikelihood
+_MLL: TypeAlias = gpytorch.mlls.ExactMarginalLogLikelihood
 
 
 def _is_cholesky_failure(exc: BaseException) -> bool:
@@ -100,7 +101,7 @@ def _adam(model: PaperExactGP, mll: _MLL, config: FitConfig) -> np.ndarray:
 
 
 def _lbfgs(model: PaperExactGP, mll: _MLL, config: FitConfig) -> np.ndarray:
-    extra = {} if config.tolerance is None else {"tolerance_change": config.tolerance}
+    extra: dict[str, Any] = {} if config.tolerance is None else {"tolerance_change": config.tolerance}
     optimizer = torch.optim.LBFGS(
         model.parameters(),
         lr=config.lr,

@@ -1,10 +1,9 @@
 """Off-screen rendering of rover traversals: stills (PNG) and videos (H.264 MP4), headless.
 
-Rendering runs through MuJoCo's off-screen OpenGL backends, EGL by default. Importing this
-package sets ``MUJOCO_GL=egl`` unless it is already set (`os.environ.setdefault`); MuJoCo reads
-the variable when `mujoco` is first imported, and `rover_sim.render.backend` also honours it
-afterwards. For pure-software rendering without EGL, install ``libosmesa6`` and start Python with
-``MUJOCO_GL=osmesa``. A missing backend raises `GLBackendError` naming the packages to install;
+Rendering runs through MuJoCo's off-screen OpenGL backends, EGL by default: ``MUJOCO_GL`` names
+the backend (``egl`` when unset), and `rover_sim.render.backend` picks the context class from it
+each time a context is made, so nothing here sets the variable or depends on import order. For
+pure-software rendering without EGL, install ``libosmesa6`` and set ``MUJOCO_GL=osmesa``. A missing backend raises `GLBackendError` naming the packages to install;
 `probe_gl()` checks in a child process.
 
 Modules, one concept each: `backend` (GL context), `renderer` (context-managed off-screen
@@ -18,10 +17,7 @@ cameras), `overlay` (geoms added to a scene), `pose` (rover poses from trajector
 from __future__ import annotations
 
 import importlib
-import os
 from typing import Any
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # before any `import mujoco` picks a backend (see backend)
 
 _LAZY = {
     "RenderError": "rover_sim.render.errors",

@@ -1,11 +1,9 @@
 """OpenGL backends for off-screen rendering: EGL by default, OSMesa as the documented fallback.
 
 MuJoCo reads ``MUJOCO_GL`` once, when `mujoco` is first imported, to choose `mujoco.GLContext`.
-`rover_sim.render` sets ``MUJOCO_GL=egl`` as a default (`os.environ.setdefault`) when it is
-imported, so importing it before anything imports `mujoco` is enough on a headless machine. It
-does not rely on that choice, though: `create_context` picks the context class from
-``MUJOCO_GL`` each time it is called, so rendering also works when `mujoco` was imported first
-(e.g. by `rover_sim.world`). Backends:
+This module does not use that choice: `create_context` imports the context class of the backend
+``MUJOCO_GL`` names (``egl`` when unset) each time it is called, so rendering works whatever
+imported `mujoco` first (e.g. `rover_sim.world`), and no module sets the variable. Backends:
 
 - ``egl`` (default): headless EGL. Works on GPUs (NVIDIA driver) and on CPUs through Mesa's
   software rasteriser (packages ``libegl1 libegl-mesa0 libgl1-mesa-dri``).

@@ -13,18 +13,14 @@ Shadows cost about 3x, 4x multisampling 2-3x; `STILL` turns both on.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, replace
 from typing import Any
 
-from rover_sim.render.backend import BACKENDS, DEFAULT_BACKEND, create_context
+import mujoco
+import numpy as np
 
-os.environ.setdefault("MUJOCO_GL", DEFAULT_BACKEND)  # must precede mujoco's first import (see backend)
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from rover_sim.render.errors import RenderError, RenderInputError  # noqa: E402
+from rover_sim.render.backend import BACKENDS, create_context
+from rover_sim.render.errors import RenderError, RenderInputError
 
 _MAX_PIXELS = 8192  # per side; far beyond any video or print resolution
 _MAX_SAMPLES = 16  # multisampling levels MuJoCo accepts

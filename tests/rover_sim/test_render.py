@@ -227,13 +227,14 @@ def test_renderer_is_a_context_manager_and_names_missing_cameras(gl: None) -> No
 
 
 def _render_in_worker(size: int) -> tuple[tuple[int, ...], float, str]:
+    from rover_sim.render.backend import selected_backend
     from rover_sim.render.renderer import OffscreenRenderer
 
     scene = build()
     with OffscreenRenderer(scene.model, RenderSettings(width=size, height=size)) as renderer:
         renderer.update(scene.data, "oblique")
         image = renderer.render()
-    return image.shape, float(image.std()), os.environ.get("MUJOCO_GL", "")
+    return image.shape, float(image.std()), selected_backend()
 
 
 @pytest.mark.gl
@@ -242,7 +243,9 @@ def test_renders_in_spawned_worker_processes(gl: None) -> None:
         results = pool.map(_render_in_worker, [48, 64])
     assert [r[0] for r in results] == [(48, 48, 3), (64, 64, 3)]
     assert all(r[1] > 5 for r in results)
-    assert all(r[2] == os.environ.get("MUJOCO_GL", "egl") for r in results)
+    from rover_sim.render.backend import selected_backend
+
+    assert all(r[2] == selected_backend() for r in results)
 
 
 @pytest.mark.gl
