@@ -27,10 +27,10 @@ from costal.compat import Compat
 from costal.costs import CostModel, RoutePlanning, TerrainEnergyCost, make_cost_model
 from costal.errors import CostalError, InputError
 from costal.initialisation import WalkConfig, initial_walk
-from costal.metrics import run_metrics
+from costal.metrics import rmse, run_metrics
 from costal.movers.base import Leg, MoveRequest, Mover
 from costal.policies import CandidateView, QueryPolicy, make_policy
-from costal.records import RunResult, to_frame
+from costal.records import RunResult, run_id, to_frame
 from costal.seeding import trial_generator
 from costal.surfaces.base import Surface
 from models import FitConfig, GPLearner, Hyperparameters, Learner, ModelFitError, PAPER
@@ -78,14 +78,14 @@ class RunSpec:
     trial: int
 
     def run_id(self, surface: str) -> str:
-        return f"{surface}/{self.policy}/trial{self.trial:03d}"
+        return run_id(surface, self.policy, self.trial)
 
 
 class _Run:
     """Mutable state of one run while the batch advances."""
 
-    def __init__(self, k: int, spec: RunSpec, policy: QueryPolicy, cost: CostModel, observed: np.ndarray, surface: Surface, seed: int) -> None:
-        self.k, self.spec, self.policy, self.cost, self.observed = k, spec, policy, cost, observed
+    def __init__(self, k: int, spec: RunSpec, policy: QueryPolicy, cost_model: CostModel, observed: np.ndarray, surface: Surface, seed: int) -> None:
+        self.k, self.spec, self.policy, self.cost_model, self.observed = k, spec, policy, cost_model, observed
         self.identity = {"run_id": spec.run_id(surface.name), "surface": surface.name, "policy": spec.policy, "trial": spec.trial, "seed": seed}
         self.sampled = np.zeros(surface.size, dtype=bool)
         self.blocked = np.zeros(surface.size, dtype=bool)
@@ -94,7 +94,7 @@ class _Run:
         self.last_sample_xy: np.ndarray | None = None
         self.rows: list[dict[str, object]] = []
         self.trajectories: list[np.ndarray] = []
-        self.costs: list[np.ndarray] = []  # per trace index: planar, legacy, path_m, energy_J
+        self.spent: list[np.ndarray] = []  # measured, per trace index: planar, legacy, path_m, energy_J
         self.hyper: Hyperparameters | None = None
         self.error: str | None = None
         # The latest fit's prediction over the whole grid, `(N,)` each.
@@ -124,13 +124,13 @@ class _Run:
                    leg_ok=True if leg is None else bool(leg.ok), leg_reason="start" if leg is None else leg.reason)
         self.rows.append(row)
         if leg is not None:
-            self.cost.update(leg)
+            self.cost_model.update(leg)
             self.trajectories.append(np.asarray(leg.trajectory, dtype=float))
-        cost = np.array([planar, legacy, row["leg_path_m"], row["leg_energy_J"]], dtype=float)
-        if phase == "init" and self.costs:
-            self.costs[0] = self.costs[0] + cost
+        spent = np.array([planar, legacy, row["leg_path_m"], row["leg_energy_J"]], dtype=float)
+        if phase == "init" and self.spent:
+            self.spent[0] = self.spent[0] + spent
         else:
-            self.costs.append(cost)
+            self.spent.append(spent)
 
 
 def run_lockstep(
@@ -233,9 +233,8 @@ def _fit_and_score(surface: Surface, runs: list[_Run], learner: Learner, config:
             run.hyper = prediction[3]
             mean, var, noise = prediction[0], prediction[1], prediction[2]
             row = run.rows[-1]
-            row["rmse_all"] = float(np.sqrt(np.mean((mean - surface.truth) ** 2)))
-            unsampled = ~run.sampled
-            row["rmse_unsampled"] = float(np.sqrt(np.mean((mean[unsampled] - run.observed[unsampled]) ** 2))) if unsampled.any() else np.nan
+            row["rmse_all"] = rmse(mean, surface.truth)
+            row["rmse_unsampled"] = rmse(mean, run.observed, ~run.sampled)
             row["mean_var"] = float(np.mean(var))
             row["noise_var"] = noise
             row["fit_s"] = seconds
@@ -273,13 +272,13 @@ def _pick(surface: Surface, run: _Run) -> int | None:
         return None
     view = CandidateView(mean=run.mean[candidates], var=run.var[candidates], noise=run.noise,
                          xy=surface.points[candidates], position=run.position)
-    cost = run.cost.predict(run.position, view.xy)
-    return int(candidates[run.policy.select(view, cost, run.cost.unit_cost())])
+    cost = run.cost_model.predict(run.position, view.xy)
+    return int(candidates[run.policy.select(view, cost, run.cost_model.unit_cost())])
 
 
 def _request(surface: Surface, run: _Run, goal: int) -> MoveRequest:
     goal_xy = surface.points[goal]
-    waypoints = run.cost.plan(run.position, goal_xy) if isinstance(run.cost, RoutePlanning) else None
+    waypoints = run.cost_model.plan(run.position, goal_xy) if isinstance(run.cost_model, RoutePlanning) else None
     return MoveRequest(run.k, run.position, goal_xy, waypoints)
 
 
@@ -294,10 +293,10 @@ def _finish(surface: Surface, run: _Run, budget: int, config: LoopConfig) -> Run
         return RunResult(run_id=run.identity["run_id"], records=records, metrics=None, trajectories=run.trajectories, error=run.error)  # type: ignore[arg-type]
     scored = records[records["rmse_all"].notna()]
     column = "rmse_unsampled" if config.compat.unsampled_rmse else "rmse_all"
-    costs = np.stack(run.costs)
+    spent = np.stack(run.spent)
     metrics = run_metrics(
         scored[column].to_numpy(),
-        planar_steps=costs[:, 0], legacy_steps=costs[:, 1], path_m=costs[:, 2], energy_J=costs[:, 3],
+        planar_steps=spent[:, 0], legacy_steps=spent[:, 1], path_m=spent[:, 2], energy_J=spent[:, 3],
         width=surface.width, normalising_range=surface.normalising_range, i_max=budget,
         energy_scale_J=_flat_width_energy(surface), settling=config.compat.settling,
     )

@@ -61,6 +61,24 @@ CUMULATIVE: dict[str, str] = {
 }
 
 
+UNITS: dict[str, str] = {
+    "x1": "native", "x2": "native",
+    "leg_planar": "native",  # planar leg length in the surface's own units (the paper's distance)
+    "leg_legacy": "native^2",  # the scripts' squared step between successive samples
+    "leg_planar_m": "m", "leg_path_m": "m", "leg_energy_J": "J", "leg_duration_s": "s",
+    "cum_planar": "native", "cum_path_m": "m", "cum_energy_J": "J", "cum_duration_s": "s",
+    "fit_s": "s",
+}
+"""Units of the dimensional columns: ``native`` is the surface's own length unit (grid units,
+kilometres for the lunar window); names ending in ``_m``, ``_J`` and ``_s`` are metres, joules
+and seconds in the world the mover drives."""
+
+
+def run_id(surface: str, policy: str, trial: int) -> str:
+    """The stable identity of one run: ``surface/policy/trialNNN``."""
+    return f"{surface}/{policy}/trial{trial:03d}"
+
+
 def to_frame(rows: list[dict[str, object]]) -> pd.DataFrame:
     """Rows (without the ``cum_*`` columns) -> a DataFrame in `COLUMNS` order and dtypes."""
     frame = pd.DataFrame(rows, columns=[c for c in COLUMNS if c not in CUMULATIVE])

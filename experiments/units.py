@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from costal.errors import DataError
-from costal.records import RunResult
+from costal.records import RunResult, run_id
 from experiments.config import CampaignConfig, slug
 
 if TYPE_CHECKING:
@@ -39,8 +39,8 @@ class RunKey:
 
     @property
     def run_id(self) -> str:
-        """``surface/policy/trialNNN``, as in `costal.loop.RunSpec.run_id`."""
-        return f"{self.surface}/{self.policy}/trial{self.trial:03d}"
+        """``surface/policy/trialNNN`` (`costal.records.run_id`)."""
+        return run_id(self.surface, self.policy, self.trial)
 
 
 @dataclass(frozen=True, kw_only=True)

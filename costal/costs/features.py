@@ -3,7 +3,8 @@
 For a move from the current pose to each candidate along a straight planar segment (or a
 planned route), the features an energy model needs: 3-D path length, total ascent and descent,
 and the heading change at the start of the move (skid-steer rovers turn in place first). The
-per-segment positive work `max(0, C_rr m g ds + m g dz)` is accumulated by `positive_work_J`
+per-segment positive work `max(0, C_rr m g ds + m g dz)` is accumulated by
+`costal.costs.energy.TerrainEnergyCost.estimate` from `tractive_force_N` and `segment_m`
 (rolling resistance is charged on the 3-D segment length, as the simulated wheels pay it):
 climbing is paid, descent is not returned (no regeneration) and cannot pay for rolling beyond
 what it supplies segment by segment.
@@ -64,11 +65,6 @@ class RouteProfile:
         with np.errstate(divide="ignore", invalid="ignore"):
             slope_sin = np.where(seg > 0, self.dz / np.where(seg > 0, seg, 1.0), 0.0)
         return mass_kg * g * (crr + slope_sin)
-
-    def positive_work_J(self, mass_kg: float, g: float, crr: float) -> np.ndarray:
-        """`(m,)` wheel work against rolling resistance and gravity, segment by segment."""
-        force = self.tractive_force_N(mass_kg, g, crr)
-        return np.sum(np.maximum(force, 0.0) * self.segment_m, axis=1)
 
 
 def straight_profiles(surface: Surface, start_xy: np.ndarray, candidates: np.ndarray, heading_rad: float | None) -> RouteProfile:

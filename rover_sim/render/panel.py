@@ -13,6 +13,7 @@ axes fixed for the whole run.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -103,12 +104,12 @@ class SidePanel:
             ax.tick_params(labelsize=_FONT_PT - 1)
         low, high = data.map_range or data.value_range
         self._map_ax = map_ax
+        self._image: Any = None
+        mappable: Any = None
         if data.maps is not None:
             self._image = map_ax.imshow(np.full(data.maps.shape[1:], np.nan), origin="lower", extent=(x0, x1, y0, y1),
                                         cmap=cmap, vmin=low, vmax=high, interpolation="bilinear", aspect="equal")
             mappable = self._image
-        else:
-            self._image = None
         self._samples = map_ax.scatter([], [], c=[], s=12, cmap=cmap, vmin=data.value_range[0], vmax=data.value_range[1],
                                        edgecolors="white" if data.maps is not None else "black", linewidths=0.4)
         self._samples.set_clip_on(False)  # samples on the grid's edge stay whole

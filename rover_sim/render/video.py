@@ -9,10 +9,12 @@ yuv420p), which encodes in its own process while the next frame renders.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -70,10 +72,35 @@ def render_video(scene: SceneModel, traversal: Traversal, path: str | Path, *, c
         GLBackendError: no GL context could be created.
         RenderError: ffmpeg failed.
     """
-    import imageio_ffmpeg
-
     start = time.perf_counter()
     path = Path(path)
+    width, height = _frame_size(path, camera, settings, panel, panel_width)
+    timing = timing or VideoTiming()
+    schedule = frame_schedule(traversal, timing)
+    painter = TraversalPainter(scene, traversal, style)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # Encode into a hidden file beside `path` and rename it at the end: a failed render leaves
+    # neither a truncated video nor a missing one where a video of the user's already was.
+    partial = path.with_name(f".{path.stem}.{os.getpid()}.partial.mp4")
+    bar = _progress(len(schedule), path.name) if progress else None
+    try:
+        written = _encode(scene, painter, schedule, partial, camera=camera, fps=timing.fps, settings=settings,
+                          panel=panel, size=(width, height), bar=bar)
+        os.replace(partial, path)
+    except (BrokenPipeError, OSError) as exc:
+        raise RenderError(f"ffmpeg could not write {path} ({exc}); check the folder is writable and that "
+                          "imageio-ffmpeg works (`costal doctor`)") from exc
+    finally:
+        if bar is not None:
+            bar.close()
+        partial.unlink(missing_ok=True)
+    return VideoReport(path=path, frames=written, size=(width, height), fps=timing.fps,
+                       seconds=time.perf_counter() - start)
+
+
+def _frame_size(path: Path, camera: str, settings: RenderSettings, panel: Panel | None,
+                panel_width: int) -> tuple[int, int]:
+    """`(width, height)` of a frame, after checking the path, camera and sizes."""
     if path.suffix.lower() != ".mp4":
         raise RenderInputError(f"videos are MP4 (H.264): give a path ending in .mp4, got {str(path)!r}")
     if camera not in CAMERAS:
@@ -86,18 +113,21 @@ def render_video(scene: SceneModel, traversal: Traversal, path: str | Path, *, c
             f"H.264 (yuv420p) needs even frame sizes, got {width} x {height} (view {settings.width} + panel "
             f"{panel_width}); use an even --width, --height and panel width"
         )
-    timing = timing or VideoTiming()
-    schedule = frame_schedule(traversal, timing)
-    painter = TraversalPainter(scene, traversal, style)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    return width, height
+
+
+def _encode(scene: SceneModel, painter: TraversalPainter, schedule: Any, out: Path, *, camera: str, fps: float,
+            settings: RenderSettings, panel: Panel | None, size: tuple[int, int], bar: Any) -> int:
+    """Render every scheduled frame into ffmpeg's pipe; returns the frames written."""
+    import imageio_ffmpeg
+
+    width, height = size
     frame = np.zeros((height, width, 3), dtype=np.uint8)
     view = frame[:, : settings.width]
-    writer = imageio_ffmpeg.write_frames(str(path), (width, height), fps=timing.fps, codec="libx264",
+    writer = imageio_ffmpeg.write_frames(str(out), (width, height), fps=fps, codec="libx264",
                                          pix_fmt_out="yuv420p", quality=_QUALITY, macro_block_size=2,
                                          ffmpeg_log_level="error")
-    bar = _progress(len(schedule), path.name) if progress else None
     written = 0
-    ok = False
     try:
         writer.send(None)
         with OffscreenRenderer(scene.model, settings) as renderer:
@@ -113,24 +143,14 @@ def render_video(scene: SceneModel, traversal: Traversal, path: str | Path, *, c
                     renderer.update_camera(scene.data, camera)
                 renderer.render(out=view)
                 if panel is not None:
-                    frame[:, settings.width:] = _checked(panel(int(completed)), (height, panel_width, 3))
+                    frame[:, settings.width:] = _checked(panel(int(completed)), (height, width - settings.width, 3))
                 writer.send(frame)
                 written += 1
                 if bar is not None:
                     bar.update(1)
-        writer.close()  # waits for ffmpeg to finish the file
-        ok = True
-    except (BrokenPipeError, OSError) as exc:
-        raise RenderError(f"ffmpeg could not write {path} ({exc}); check the folder is writable and that "
-                          "imageio-ffmpeg works (`costal doctor`)") from exc
     finally:
-        if bar is not None:
-            bar.close()
-        if not ok:
-            writer.close()
-            path.unlink(missing_ok=True)  # never leave a truncated video behind
-    return VideoReport(path=path, frames=written, size=(width, height), fps=timing.fps,
-                       seconds=time.perf_counter() - start)
+        writer.close()  # waits for ffmpeg to finish the file
+    return written
 
 
 def _checked(image: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
@@ -139,7 +159,7 @@ def _checked(image: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
     return image
 
 
-def _progress(total: int, label: str):  # type: ignore[no-untyped-def]
+def _progress(total: int, label: str) -> Any:
     from tqdm import tqdm
 
     return tqdm(total=total, desc=f"render {label}", unit="frame", leave=False)
