@@ -182,9 +182,9 @@ def run_lockstep(
         active = [r for r in runs if r.error is None]
         _fit_and_score(surface, active, learner, config)
         if iteration < budget:
-            moving = [r for r in active if r.error is None]
-            goals = [_pick(surface, r) for r in moving]
-            moving, goals = [r for r, g in zip(moving, goals) if g is not None], [g for g in goals if g is not None]
+            picks = [(r, _pick(surface, r)) for r in active if r.error is None]
+            moving = [r for r, g in picks if g is not None]
+            goals = [g for _, g in picks if g is not None]
             requests = [_request(surface, r, g) for r, g in zip(moving, goals)]
             for run, goal, leg in zip(moving, goals, _move_all(mover, moving, requests)):
                 if leg is not None:
@@ -241,7 +241,11 @@ def _fit_and_score(surface: Surface, runs: list[_Run], learner: Learner, config:
             run.mean, run.var, run.noise = mean, var, noise
 
 
-def _fit_group(surface: Surface, members: list[_Run], learner: Learner, config: LoopConfig):
+_Scored = tuple["_Run", tuple[np.ndarray, np.ndarray, float, Hyperparameters], float]
+"""A run, its fit's `(mean (N,), var (N,), noise variance, hyperparameters)`, and its share of the fit time, s."""
+
+
+def _fit_group(surface: Surface, members: list[_Run], learner: Learner, config: LoopConfig) -> list[_Scored]:
     X = np.stack([surface.points[r.samples] for r in members])
     y = np.stack([r.observed[r.samples] for r in members])
     init = None
