@@ -1,0 +1,153 @@
+"""GP posteriors at fixed hyperparameters, and what hypothetical samples would leave behind.
+
+With the hyperparameters held fixed, an exact GP's posterior covariance after more samples does
+not depend on the values observed there (Rasmussen & Williams 2006, eq. 2.24: only the inputs
+enter). So the variance a plan of future samples would leave can be computed exactly before
+driving anywhere, which is what non-myopic query policies need. For one hypothetical noisy
+sample at `h`, the rank-one update of the posterior covariance is
+
+    cov'(a, b) = cov(a, b) - cov(a, h) cov(h, b) / (var(h) + sigma^2),
+
+so the total variance it removes over a set of points `c` is
+`sum_c cov(c, h)^2 / (var(h) + sigma^2)`. `GridPosterior` keeps the `(N, N)` posterior
+covariance of a whole grid and applies such updates, for all `B` runs of a batch at once.
+
+Everything here is float64 torch on the CPU (or the given device), batch dimension first; the
+model is the learners' own (constant mean, scaled ARD RBF, Gaussian noise,
+`models.hyperparameters.Hyperparameters`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from models.errors import ModelInputError
+from models.hyperparameters import Hyperparameters
+
+_JITTER = 1e-10  # relative diagonal jitter of the training covariance; far below any fitted noise
+
+
+def _tensor(array: np.ndarray | torch.Tensor, device: torch.device) -> torch.Tensor:
+    if isinstance(array, torch.Tensor):
+        return array.to(dtype=torch.float64, device=device)
+    return torch.tensor(np.array(array, dtype=np.float64), device=device)  # a copy: inputs may be read-only
+
+
+class _Kernel:
+    """The scaled ARD RBF kernel of `B` models, `k(a, b) = s exp(-|(a - b) / l|^2 / 2)`."""
+
+    def __init__(self, hyper: Hyperparameters, device: torch.device) -> None:
+        self.lengthscale = _tensor(hyper.lengthscale, device)  # (B, d)
+        self.outputscale = _tensor(hyper.outputscale, device)  # (B,)
+        self.noise = _tensor(hyper.noise, device)  # (B,)
+
+    def __call__(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        """`(B, m, d)`, `(B, k, d)` -> `(B, m, k)`."""
+        za = a / self.lengthscale[:, None, :]
+        zb = b / self.lengthscale[:, None, :]
+        sq = (za.square().sum(-1)[:, :, None] + zb.square().sum(-1)[:, None, :] - 2 * za @ zb.mT).clamp_min_(0.0)
+        return self.outputscale[:, None, None] * torch.exp(-0.5 * sq)
+
+
+class FixedPosterior:
+    """The posterior of `B` GPs given training inputs `X`, at fixed hyperparameters.
+
+    Args:
+        X: `(B, n, d)` training inputs (the observed values are not needed for covariances).
+        hyper: the `B` models' hyperparameters.
+        device: where to compute (default CPU).
+
+    Raises:
+        ModelInputError: shapes disagree with `hyper`.
+    """
+
+    def __init__(self, X: np.ndarray | torch.Tensor, hyper: Hyperparameters,
+                 device: torch.device | None = None) -> None:
+        device = device or torch.device("cpu")
+        self.X = _tensor(X, device)
+        if self.X.ndim != 3 or self.X.shape[0] != hyper.batch_size or self.X.shape[2] != hyper.lengthscale.shape[1]:
+            raise ModelInputError(
+                f"FixedPosterior needs X of shape (B, n, d) = ({hyper.batch_size}, n, "
+                f"{hyper.lengthscale.shape[1]}) to match the hyperparameters, got {tuple(self.X.shape)}"
+            )
+        self.hyper = hyper
+        self.kernel = _Kernel(hyper, device)
+        n = self.X.shape[1]
+        eye = torch.eye(n, dtype=torch.float64, device=device)
+        cov = self.kernel(self.X, self.X) + (self.kernel.noise[:, None, None] + _JITTER * self.kernel.outputscale[:, None, None]) * eye
+        self._chol = torch.linalg.cholesky(cov)
+
+    @property
+    def noise(self) -> torch.Tensor:
+        """`(B,)` observation noise variance."""
+        return self.kernel.noise
+
+    def covariance(self, a: np.ndarray | torch.Tensor, b: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """`(B, m, d)`, `(B, k, d)` -> `(B, m, k)` posterior covariance of the latent function."""
+        a, b = _tensor(a, self.X.device), _tensor(b, self.X.device)
+        half_a = torch.linalg.solve_triangular(self._chol, self.kernel(self.X, a), upper=False)
+        half_b = half_a if a is b else torch.linalg.solve_triangular(self._chol, self.kernel(self.X, b), upper=False)
+        return self.kernel(a, b) - half_a.mT @ half_b
+
+    def variance(self, points: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """`(B, m, d)` -> `(B, m)` posterior variance of the latent function."""
+        points = _tensor(points, self.X.device)
+        half = torch.linalg.solve_triangular(self._chol, self.kernel(self.X, points), upper=False)
+        return (self.kernel.outputscale[:, None] - half.square().sum(-2)).clamp_min(0.0)
+
+    def conditioned_on(self, points: np.ndarray | torch.Tensor) -> FixedPosterior:
+        """The posterior after also sampling `(B, k, d)` `points` (values irrelevant, see module)."""
+        return FixedPosterior(torch.cat([self.X, _tensor(points, self.X.device)], dim=1), self.hyper,
+                              device=self.X.device)
+
+
+class GridPosterior:
+    """The `(B, N, N)` posterior covariance over a fixed set of `N` points, updated in place by
+    hypothetical samples at some of them (rank-one updates, module docstring).
+
+    Args:
+        posterior: the current posterior (training inputs and hyperparameters).
+        points: `(N, d)` or `(B, N, d)` points, e.g. the whole grid.
+    """
+
+    def __init__(self, posterior: FixedPosterior, points: np.ndarray | torch.Tensor) -> None:
+        pts = _tensor(points, posterior.X.device)
+        if pts.ndim == 2:
+            pts = pts.expand(posterior.X.shape[0], *pts.shape)
+        self.points = pts
+        self.noise = posterior.noise.clone()
+        self.cov = posterior.covariance(pts, pts)
+
+    def copy(self) -> GridPosterior:
+        """An independent copy (for trying out alternative plans)."""
+        other = object.__new__(GridPosterior)
+        other.points, other.noise, other.cov = self.points, self.noise, self.cov.clone()
+        return other
+
+    @property
+    def variance(self) -> torch.Tensor:
+        """`(B, N)` current posterior variance at the points."""
+        return self.cov.diagonal(dim1=-2, dim2=-1).clamp_min(0.0)
+
+    def reduction(self, candidates: torch.Tensor | None = None) -> torch.Tensor:
+        """Total variance over all `N` points removed by one noisy sample at each candidate.
+
+        Args:
+            candidates: `(B, m)` point indices, or None for every point.
+
+        Returns:
+            `(B, m)` (or `(B, N)`) summed variance reduction, output units squared.
+        """
+        cov = self.cov if candidates is None else torch.gather(
+            self.cov, 1, candidates[:, :, None].expand(-1, -1, self.cov.shape[-1]))
+        own = cov.gather(2, (torch.arange(self.cov.shape[-1], device=cov.device).expand(cov.shape[:2])
+                             if candidates is None else candidates)[:, :, None])[..., 0]
+        return cov.square().sum(-1) / (own.clamp_min(0.0) + self.noise[:, None])
+
+    def sample(self, index: torch.Tensor | np.ndarray) -> None:
+        """Condition every member `b` on one hypothetical noisy sample at point `index[b]`."""
+        idx = torch.as_tensor(np.asarray(index), dtype=torch.int64, device=self.cov.device)
+        column = self.cov[torch.arange(self.cov.shape[0], device=self.cov.device), :, idx]  # (B, N)
+        own = column.gather(1, idx[:, None])[:, 0].clamp_min(0.0) + self.noise
+        self.cov -= column[:, :, None] * column[:, None, :] / own[:, None, None]
