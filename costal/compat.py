@@ -11,6 +11,10 @@ the published scripts, so published numbers can be reproduced and explained:
 - ``unsampled-rmse``: metrics use RMSE over not-yet-sampled points against the noisy observed
   field instead of RMSE over all points against the truth.
 - ``settling``: convergence by the scripts' settling-time rule instead of Eq. 12.
+- ``rank-index``: the conventional policy visits the grid point whose *grid index* equals the
+  max-variance point's *position in the list of unsampled points* (the conventional script
+  appends that list position where a grid index belongs), instead of the max-variance point
+  itself; see `costal.policies.MaxVariance`.
 
 ``scripts`` turns all of them on.
 """
@@ -27,6 +31,7 @@ _FLAG_NAMES = {
     "script-walk": "script_walk",
     "unsampled-rmse": "unsampled_rmse",
     "settling": "settling",
+    "rank-index": "rank_index",
 }
 
 
@@ -39,6 +44,7 @@ class Compat:
     script_walk: bool = False
     unsampled_rmse: bool = False
     settling: bool = False
+    rank_index: bool = False
 
     @classmethod
     def parse(cls, names: str | list[str] | tuple[str, ...] | None) -> "Compat":

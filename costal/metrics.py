@@ -9,6 +9,12 @@ by the number of active-learning iterations `i_max`. `e_n = e_c / range` (Eq. 11
 The reference scripts differ in two documented ways, both offered here: `d_c_legacy` sums
 *squared* step lengths (`sqrt((dx^2 + dy^2)^2)` in their code), and `settling_index` is their
 settling-time convergence rule.
+
+Non-convergence: Eq. 12 always returns an index, so by construction every trace "converges".
+`is_converged` says when that index means nothing: it is the last one of the budget (the error
+was still falling when the budget ran out), or the final error is not below the initial one (the
+run learned nothing). Such runs keep their metrics (at the index Eq. 12 gives) but carry
+``converged = False``; reports count them and leave them out of convergence-based comparisons.
 """
 
 from __future__ import annotations
@@ -82,9 +88,28 @@ def settling_index(trace: np.ndarray) -> int | None:
     return None
 
 
+def is_converged(*, index: int | None, last_index: int, e_0: float, e_f: float) -> bool:
+    """Whether a convergence index describes a run that converged within its budget.
+
+    Args:
+        index: the convergence index on the trace (None: the rule found none).
+        last_index: the trace's last index (`i_max`, the end of the budget).
+        e_0: RMSE after initialisation (trace index 0).
+        e_f: RMSE at the end of the budget.
+
+    Returns:
+        False when there is no index, when it is the end of the budget, or when `e_f >= e_0`.
+    """
+    return index is not None and index < last_index and e_f < e_0
+
+
 @dataclass(frozen=True)
 class RunMetrics:
-    """The paper's single and combined metrics for one run, plus the rover's cost analogues."""
+    """The paper's single and combined metrics for one run, plus the rover's cost analogues.
+
+    ``converged`` is `is_converged` of the run's convergence index; ``rule`` names the rule
+    (``eq12`` or ``settling``).
+    """
 
     e_0: float
     e_f: float
@@ -146,7 +171,7 @@ def run_metrics(
     if settling:
         index = settling_index(trace)
         rule = "settling"
-    converged = index is not None
+    converged = is_converged(index=index, last_index=trace.size - 1, e_0=conv.e_0, e_f=conv.e_f)
     k = index if index is not None else trace.size - 1
     e_c = conv.e_c if not settling else float(trace[k])
     e_n = e_c / normalising_range

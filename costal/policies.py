@@ -1,6 +1,7 @@
 """Query policies (Section III-A): which candidate to sample next.
 
-- `MaxVariance`, ``conventional``: `argmax sigma^2(x)` over unsampled points (Eq. 3).
+- `MaxVariance`, ``conventional``: `argmax sigma^2(x)` over unsampled points (Eq. 3); with the
+  ``rank-index`` compat option, the reference script's index bug instead (see the class).
 - `CostWeightedVariance`, ``normalized`` and ``cost-weighted:LAMBDA``: `argmax u(x) / c(x)^lambda`,
   `u` the predictive variance and `c` the injected cost model's predicted cost; `lambda = 1`
   with Euclidean cost is the distance-normalised policy (Eq. 5), `lambda = 0` is conventional.
@@ -49,6 +50,9 @@ class CandidateView:
         noise: likelihood noise variance (scalar).
         xy: `(m, 2)` candidate points, native units.
         position: `(2,)` current position, native units.
+        index: `(m,)` the candidates' grid indices, ascending (the loop's candidates are the
+            unsampled, reachable grid points in grid order); None where the caller has no grid.
+            Only the ``rank-index`` compat option reads it.
     """
 
     mean: np.ndarray
@@ -56,6 +60,7 @@ class CandidateView:
     noise: float
     xy: np.ndarray
     position: np.ndarray
+    index: np.ndarray | None = None
 
 
 @runtime_checkable
@@ -77,13 +82,32 @@ def _uncertainty(view: CandidateView, width_score: bool) -> np.ndarray:
 
 @dataclass(frozen=True, kw_only=True)
 class MaxVariance:
-    """Conventional uncertainty sampling (Eq. 3)."""
+    """Conventional uncertainty sampling (Eq. 3).
 
+    Args:
+        rank_index: reproduce the reference conventional script's index bug (compat
+            ``rank-index``). The script finds the max-variance point's position `p` in its list
+            of unsampled points and then uses `p` as a grid index, so it visits grid point `p`.
+            That is the max-variance point exactly when no sampled point precedes it in grid
+            order, and otherwise a point `p` steps from the start of the grid, generally of low
+            variance. When grid point `p` is no longer a candidate (already sampled, or
+            unreachable) the script would re-measure it; costal never revisits, so it takes the
+            next candidate in grid order (one always exists: the `m` candidates' grid indices are
+            distinct, so the last is at least `m - 1 >= p`). Needs `CandidateView.index`.
+    """
+
+    rank_index: bool = False
     spec: str = "conventional"
     cost_model: str = "euclidean"
 
     def select(self, view: CandidateView, cost: np.ndarray, unit_cost: float) -> int:
-        return int(np.argmax(view.var))
+        best = int(np.argmax(view.var))
+        if not self.rank_index:
+            return best
+        if view.index is None:
+            raise ValueError("the rank-index compat option needs the candidates' grid indices (CandidateView.index)")
+        # `best` is a position in the candidate list, used as a grid index (the script's bug).
+        return int(np.searchsorted(view.index, best))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -173,7 +197,7 @@ def _number(name: str, param: str | None, meaning: str) -> float:
 
 def _conventional(param: str | None, compat: Compat) -> QueryPolicy:
     _no_param("conventional", param)
-    return MaxVariance()
+    return MaxVariance(rank_index=compat.rank_index)
 
 
 def _normalized(param: str | None, compat: Compat) -> QueryPolicy:

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from costal.metrics import (
+    is_converged,
     legacy_step_lengths,
     paper_convergence,
     rmse,
@@ -60,6 +61,50 @@ def test_run_metrics_on_hand_made_trace():
     assert metrics.path_c_m == pytest.approx(10.0)
     assert metrics.energy_c_J == pytest.approx(100.0)
     assert metrics.e_energy == pytest.approx(metrics.e_n * 100.0 / 200.0)
+    # Still falling at the last iteration: Eq. 12 lands on the end of the budget.
+    assert metrics.converged is False
+
+
+def _metrics(trace, settling=False):
+    trace = np.asarray(trace, dtype=float)
+    ones = np.ones_like(trace)
+    return run_metrics(trace, planar_steps=ones, legacy_steps=ones, path_m=ones, energy_J=ones, width=1.0,
+                       normalising_range=1.0, i_max=trace.size - 1, settling=settling)
+
+
+def test_a_trace_that_settles_before_the_budget_ends_converged():
+    metrics = _metrics([1.0, 0.4, 0.11, 0.1, 0.1, 0.1])
+    # e_c = 0.1 + 0.02 * 0.9 = 0.118: index 2 is nearest, well before the end.
+    assert metrics.i_c_index == 2
+    assert metrics.converged is True
+
+
+def test_convergence_index_at_the_end_of_the_budget_is_not_convergence():
+    metrics = _metrics([1.0, 0.9, 0.8, 0.7, 0.6, 0.5])
+    assert metrics.i_c_index == 5
+    assert metrics.converged is False
+    # The metrics are still those of the index Eq. 12 gives.
+    assert metrics.i_c == pytest.approx(1.0)
+    assert metrics.d_c == pytest.approx(6.0)
+
+
+def test_final_error_not_below_initial_error_is_not_convergence():
+    # Eq. 12 picks index 1 (e_c = e_f = 1.0 when e_0 == e_f), but nothing was learned.
+    metrics = _metrics([1.0, 1.0, 1.3, 1.1, 1.0])
+    assert metrics.i_c_index == 0
+    assert metrics.converged is False
+    assert _metrics([1.0, 2.0, 1.5, 1.2, 1.2]).converged is False
+
+
+def test_is_converged_rules():
+    assert is_converged(index=3, last_index=10, e_0=1.0, e_f=0.5)
+    assert not is_converged(index=10, last_index=10, e_0=1.0, e_f=0.5)
+    assert not is_converged(index=3, last_index=10, e_0=0.5, e_f=0.5)
+    assert not is_converged(index=None, last_index=10, e_0=1.0, e_f=0.5)
+
+
+def test_settling_rule_without_settling_is_not_convergence():
+    assert _metrics([1.0, 0.9, 0.8, 0.7, 0.6, 0.5], settling=True).converged is False
 
 
 def test_run_metrics_rejects_mismatched_cost_arrays():

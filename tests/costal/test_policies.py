@@ -115,3 +115,57 @@ def test_horizon_below_one_grid_step_warns_and_falls_back():
     assert policy.select(v, DIST, DX) == 0
     with pytest.warns(HorizonWarning):
         make_policy("constrained:0.9", Compat(sqrt_horizon=True))
+
+
+def _grid_view(var, index):
+    """A stub learner's view of the unsampled points `index` of a 3 x 3 grid (row-major, x1 fastest)."""
+    index = np.asarray(index)
+    grid = np.array([[c, r] for r in range(3) for c in range(3)], dtype=float) * DX
+    var = np.asarray(var, dtype=float)
+    return CandidateView(mean=np.zeros_like(var), var=var, noise=0.01, xy=grid[index], position=grid[4], index=index)
+
+
+def test_rank_index_bug_visits_the_grid_point_numbered_by_the_argmax_position():
+    # Grid points 0, 2 and 4 are sampled; the unsampled list is [1, 3, 5, 6, 7, 8].
+    index = [1, 3, 5, 6, 7, 8]
+    var = [0.1, 0.2, 0.3, 0.9, 0.4, 0.5]  # max at list position 3 = grid point 6
+    v = _grid_view(var, index)
+    assert make_policy("conventional").select(v, np.ones(6), DX) == 3  # grid point 6
+    buggy = make_policy("conventional", Compat.parse("rank-index"))
+    # The script appends position 3 as a grid index: grid point 3, candidate position 1.
+    chosen = buggy.select(v, np.ones(6), DX)
+    assert chosen == 1 and index[chosen] == 3
+    assert v.var[chosen] == 0.2  # not the max-variance point
+
+
+def test_rank_index_bug_matches_argmax_when_nothing_sampled_precedes_the_max():
+    # Only grid points 6..8 are sampled: positions and grid indices agree on 0..5.
+    index = [0, 1, 2, 3, 4, 5]
+    var = [0.1, 0.2, 0.9, 0.3, 0.4, 0.5]
+    buggy = make_policy("conventional", Compat.parse("scripts"))
+    assert buggy.select(_grid_view(var, index), np.ones(6), DX) == 2
+
+
+def test_rank_index_bug_takes_the_next_candidate_when_its_grid_point_was_sampled():
+    # Max at position 2 -> grid point 2, sampled; the next candidate in grid order is 3.
+    index = [1, 3, 5, 6, 7, 8]
+    chosen = make_policy("conventional", Compat(rank_index=True)).select(
+        _grid_view([0.1, 0.2, 0.9, 0.3, 0.4, 0.5], index), np.ones(6), DX)
+    assert index[chosen] == 3
+    # A position p < m always has a candidate at or after grid index p (the m candidates'
+    # indices are distinct, so the last is >= m - 1): with the max last, grid point 5 is sampled
+    # and the next candidate is 8.
+    last = make_policy("conventional", Compat(rank_index=True)).select(
+        _grid_view([0.1, 0.2, 0.3, 0.4, 0.5, 0.9], [0, 1, 2, 3, 4, 8]), np.ones(6), DX)
+    assert last == 5
+
+
+def test_rank_index_bug_needs_grid_indices():
+    with pytest.raises(ValueError, match="grid indices"):
+        make_policy("conventional", Compat(rank_index=True)).select(view([0.1, 0.9], XY[:2]), DIST[:2], DX)
+
+
+def test_rank_index_is_a_named_compat_option_in_scripts():
+    assert Compat.parse("scripts").rank_index
+    assert not Compat().rank_index
+    assert "rank-index" in Compat.parse("rank-index").names()
