@@ -272,7 +272,7 @@ def _pick(surface: Surface, run: _Run) -> int | None:
         run.error = "no reachable unsampled grid point is left"
         return None
     view = CandidateView(mean=run.mean[candidates], var=run.var[candidates], noise=run.noise,
-                         xy=surface.points[candidates], position=run.position)
+                         xy=surface.points[candidates], position=run.position, index=candidates)
     cost = run.cost.predict(run.position, view.xy)
     return int(candidates[run.policy.select(view, cost, run.cost.unit_cost())])
 
