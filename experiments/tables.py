@@ -4,7 +4,11 @@ Rows are the campaign's policies in its order; columns are the Section IV metric
 (Eq. 10), `i_c` (Eq. 12), `d_c` (Eq. 13), `e_dc` (Eq. 14) and `e_ic` (Eq. 15), the reference
 scripts' squared-step `d_c_legacy`, and, where the rover mover measured them, path length and
 energy to convergence. The standard deviation is the sample one (`ddof = 1`) over the runs
-that finished; `n` counts them and `failed` counts runs whose GP fit failed.
+that finished; `n` counts them, `failed` counts runs whose GP fit failed and `converged` the
+runs that converged within the budget (`experiments.stats.converged_flags`: a run whose Eq. 12
+index is the end of the budget, or whose error did not fall, has not). Means and standard
+deviations are over all finished runs, converged or not, as in the paper; the paired
+comparisons (`stats_markdown`) leave non-converged runs out of convergence-based metrics.
 """
 
 from __future__ import annotations
@@ -32,14 +36,18 @@ def table_metrics(results: CampaignResults) -> tuple[str, ...]:
 
 
 def metric_table(results: CampaignResults, surface: str) -> pd.DataFrame:
-    """One surface's table: index = policy; columns ``n``, ``failed``, ``<metric>_mean``, ``<metric>_std``."""
+    """One surface's table: index = policy; columns ``n``, ``failed``, ``converged``, ``<metric>_mean``, ``<metric>_std``."""
+    from experiments.stats import converged_flags
+
     metrics = table_metrics(results)
+    flags = converged_flags(results)
     frame = results.metrics[results.metrics["surface"] == surface]
     rows = []
     for policy in results.policies:
         runs = frame[frame["policy"] == policy]
         done = runs[runs["status"] == "ok"]
-        row: dict[str, float | int | str] = {"policy": policy, "n": len(done), "failed": int((runs["status"] == "failed").sum())}
+        row: dict[str, float | int | str] = {"policy": policy, "n": len(done), "failed": int((runs["status"] == "failed").sum()),
+                                             "converged": int(flags.loc[done.index].sum())}
         for name in metrics:
             values = done[name].to_numpy(dtype=float)
             row[f"{name}_mean"] = float(np.mean(values)) if values.size else np.nan
@@ -56,11 +64,12 @@ def _cell(mean: float, std: float) -> str:
 
 def markdown_table(table: pd.DataFrame, metrics: tuple[str, ...], title: str) -> str:
     """A GitHub-flavoured Markdown rendering of `metric_table`'s output (mean ± std)."""
-    header = ["policy", "n", *(_LABELS.get(m, m) for m in metrics)]
+    header = ["policy", "n", "converged", *(_LABELS.get(m, m) for m in metrics)]
     lines = [f"### {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for policy, row in table.iterrows():
         n = f"{int(row['n'])}" + (f" ({int(row['failed'])} failed)" if row["failed"] else "")
-        cells = [str(policy), n, *(_cell(row[f"{m}_mean"], row[f"{m}_std"]) for m in metrics)]
+        cells = [str(policy), n, f"{int(row['converged'])}/{int(row['n'])}",
+                 *(_cell(row[f"{m}_mean"], row[f"{m}_std"]) for m in metrics)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -83,3 +92,51 @@ def write_tables(results: CampaignResults, out: Path) -> list[Path]:
     atomic_write(combined, lambda h: h.write("\n".join(sections).encode("utf-8")))
     written.append(combined)
     return written
+
+
+def _num(value: float, scale: float = 1.0) -> str:
+    return "—" if not np.isfinite(value) else f"{value * scale:.4g}"
+
+
+def _interval(value: float, low: float, high: float, scale: float = 1.0) -> str:
+    if not np.isfinite(value):
+        return "—"
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return f"{value * scale:.3g}"
+    return f"{value * scale:.3g} [{low * scale:.3g}, {high * scale:.3g}]"
+
+
+def _p(value: float) -> str:
+    return "—" if not np.isfinite(value) else ("<0.0001" if value < 1e-4 else f"{value:.4f}")
+
+
+def stats_markdown(frame: pd.DataFrame, surface: str, defs: tuple) -> str:
+    """One surface's paired comparisons (`experiments.stats.comparison_table` rows) as Markdown.
+
+    Args:
+        frame: the comparison rows of `surface`.
+        surface: its name (the title).
+        defs: the `experiments.stats.MetricDef` of each metric, for labels, units and scales.
+    """
+    lines = [f"### {surface}: paired comparisons against the baselines", "",
+             "Differences are policy − baseline (lower is better on every metric); ratio = mean(policy) / mean(baseline); "
+             "[95% paired bootstrap CI]; p: Wilcoxon signed-rank, two-sided; Holm: adjusted over this surface's "
+             "comparisons; * = distinguishable (Holm p < 0.05 and CI excluding 0). pairs: used (non-converged excluded, "
+             "failed or missing).", ""]
+    for metric in defs:
+        rows = frame[frame["metric"] == metric.key]
+        if rows.empty:
+            continue
+        unit = f" ({metric.unit})" if metric.unit else ""
+        lines += [f"#### {metric.label}{unit}", "",
+                  "| policy | baseline | pairs | policy mean | baseline mean | difference [CI] | ratio [CI] | p | Holm p |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for row in rows.itertuples(index=False):
+            used = f"{row.n}" + (f" ({row.excluded} excl.)" if row.excluded else "") + (f" ({row.missing} missing)" if row.missing else "")
+            mark = " *" if row.distinguishable else ""
+            note = f" ({row.note})" if row.note else ""
+            lines.append(f"| {row.policy} | {row.baseline} | {used} | {_num(row.mean_policy, metric.scale)} | "
+                         f"{_num(row.mean_baseline, metric.scale)} | {_interval(row.diff, row.diff_lo, row.diff_hi, metric.scale)}{mark} | "
+                         f"{_interval(row.ratio, row.ratio_lo, row.ratio_hi)} | {_p(row.p)}{note} | {_p(row.p_holm)} |")
+        lines.append("")
+    return "\n".join(lines)
