@@ -60,6 +60,9 @@ def add_report_parser(subparsers: argparse._SubParsersAction) -> None:  # type: 
     p.add_argument("--out", help="report directory (default DIR/report)")
     p.add_argument("--paths-surface", help="surface of the paths figure (Fig. 8; default: the first)")
     p.add_argument("--paths-trial", type=int, default=0, help="trial of the paths figure (default 0)")
+    p.add_argument("--baseline", action="append", metavar="POLICY",
+                   help="compare every policy against POLICY (repeatable or comma-separated; "
+                        "default: constrained:2 and conventional where present)")
     p.set_defaults(handler=cmd_report)
 
 
@@ -158,8 +161,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     """Handler of ``costal report``."""
     from experiments.report import write_report
 
+    baselines = None if args.baseline is None else [b for item in args.baseline for b in _split(item) or []]
     written = write_report(Path(args.dir), out=None if args.out is None else Path(args.out),
-                           paths_surface=args.paths_surface, paths_trial=args.paths_trial)
+                           paths_surface=args.paths_surface, paths_trial=args.paths_trial, baselines=baselines)
     for path in written:
         print(path)
     return 0

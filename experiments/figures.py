@@ -10,8 +10,7 @@
   mover, native planar units otherwise).
 - `paths_figure` (Fig. 8): the sampled points of four policies on one surface, in order, over
   the stored true field.
-- `pareto_figure` (rover campaigns): NRMSE at convergence against energy to convergence, mean
-  ± std per policy, one panel per surface: the information-energy trade-off of each policy.
+- The cost-against-NRMSE trade-off with CIs and the Pareto front is `experiments.figures_pareto`.
 
 Every function returns a `matplotlib.figure.Figure`; `write_figures` saves them as PNG.
 """
@@ -200,30 +199,6 @@ def save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def pareto_figure(results: CampaignResults) -> Figure:
-    """NRMSE `e_n` against energy to convergence, per policy and surface (rover campaigns)."""
-    surfaces = results.surfaces
-    fig = Figure(figsize=(4.6 * len(surfaces), 3.8), dpi=_DPI, layout="constrained")
-    ok = results.metrics[results.metrics["status"] == "ok"]
-    for i, surface in enumerate(surfaces):
-        ax = fig.add_subplot(1, len(surfaces), i + 1)
-        stats = ok[ok["surface"] == surface].groupby("policy")[["energy_c_J", "e_n"]].agg(["mean", "std"])
-        for j, policy in enumerate(results.policies):
-            if policy not in stats.index or not np.isfinite(stats.loc[policy, ("energy_c_J", "mean")]):
-                continue
-            row = stats.loc[policy]
-            ax.errorbar(row[("energy_c_J", "mean")] / 1000.0, row[("e_n", "mean")],
-                        xerr=np.nan_to_num(row[("energy_c_J", "std")]) / 1000.0, yerr=np.nan_to_num(row[("e_n", "std")]),
-                        fmt="o", color=f"C{j % 10}", label=policy, capsize=2, markersize=5)
-        ax.set_xlabel("energy to convergence (kJ)")
-        ax.set_ylabel("NRMSE at convergence")
-        ax.set_title(surface)
-        ax.grid(alpha=0.3)
-    _legend(fig, "x-small")
-    fig.suptitle("information against energy (mean ± std over trials; lower left is better)")
-    return fig
-
-
 def write_figures(results: CampaignResults, out: Path, *, paths_surface: str | None = None, paths_trial: int = 0) -> list[Path]:
     """Write every figure of the report into `out`; returns the files written."""
     written = [save(horizon_figure(results, s), out / f"fig_horizon_{slug(s)}.png") for s in results.surfaces]
@@ -232,6 +207,4 @@ def write_figures(results: CampaignResults, out: Path, *, paths_surface: str | N
     written.append(save(rmse_band_figure(results), out / "fig_rmse_vs_distance_band.png"))
     surface = paths_surface or results.surfaces[0]
     written.append(save(paths_figure(results, surface, paths_trial), out / f"fig_paths_{slug(surface)}.png"))
-    if results.mover == "rover":
-        written.append(save(pareto_figure(results), out / "fig_pareto_energy.png"))
     return written

@@ -5,6 +5,8 @@ Writes into ``DIR/report`` (or `out`):
 - ``runs.csv``: one tidy row per stored run (identity, status, every Section IV metric);
 - ``table_<surface>.md`` / ``.csv`` and ``tables.md``: Tables IV-VI (`experiments.tables`);
 - ``fig_*.png``: Figs. 3-9 (`experiments.figures`);
+- ``stats_*``, ``statistics.md``, ``findings.md``, ``fig_pareto_*.png``, ``hypotheses.md``: the
+  paired statistics and what they say (`experiments.report_stats`);
 - ``README.md``: what was drawn from what, and which runs were missing.
 
 Nothing here runs a learner or reads a data file: the campaign directory is the only input.
@@ -12,22 +14,28 @@ Nothing here runs a learner or reads a data file: the campaign directory is the 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from costal.errors import DataError, InputError
 from costal.rundir import atomic_write
 from experiments.figures import path_policies, write_figures
+from experiments.report_stats import write_statistics
 from experiments.results import CampaignResults, load_results
 from experiments.store import REPORT
 from experiments.tables import table_metrics, write_tables
 
 
-def write_report(root: Path, *, out: Path | None = None, paths_surface: str | None = None, paths_trial: int = 0) -> list[Path]:
+def write_report(root: Path, *, out: Path | None = None, paths_surface: str | None = None, paths_trial: int = 0,
+                 baselines: Sequence[str] | None = None) -> list[Path]:
     """Write the report of the campaign stored in `root`; returns the files written.
+
+    Args:
+        baselines: the policies of the paired comparisons (None: `experiments.stats.DEFAULT_BASELINES`).
 
     Raises:
         DataError: not a campaign directory, nothing stored yet, or a corrupt result file.
-        InputError: `paths_surface` / `paths_trial` not in the campaign.
+        InputError: `paths_surface` / `paths_trial` / a baseline not in the campaign.
     """
     results = load_results(root)
     if results.metrics.empty:
@@ -44,6 +52,7 @@ def write_report(root: Path, *, out: Path | None = None, paths_surface: str | No
     atomic_write(runs_csv, lambda h: h.write(text.encode("utf-8")))
     written = [runs_csv, *write_tables(results, out)]
     written += write_figures(results, out, paths_surface=paths_surface, paths_trial=paths_trial)
+    written += write_statistics(results, out, baselines=baselines)
     readme = out / "README.md"
     index = _index(results, written, paths_surface or results.surfaces[0], paths_trial)
     atomic_write(readme, lambda h: h.write(index.encode("utf-8")))

@@ -101,7 +101,7 @@ def metric_defs(results: CampaignResults) -> tuple[MetricDef, ...]:
     combined = (MetricDef("e_energy", "e_energy", "", True) if energy else MetricDef("e_dc", "e_dc", "", True))
     common = MetricDef("nrmse_common", f"NRMSE at a common {'energy' if energy else 'distance'}", "", False)
     return (cost, MetricDef("path_c_m", "path to convergence", "m", True), MetricDef("e_n", "NRMSE at convergence", "", True),
-            combined, MetricDef("i_c_index", "samples to convergence", "samples", True), common)
+            combined, MetricDef("i_c_index", "samples to convergence (after the initial walk)", "", True), common)
 
 
 # -- primitives ------------------------------------------------------------------------------
@@ -332,3 +332,49 @@ def comparison_table(results: CampaignResults, baselines: Sequence[str] | None =
     columns = ["surface", "metric", "policy", "baseline", "n", "excluded", "missing", "mean_policy", "mean_baseline",
                "diff", "diff_lo", "diff_hi", "ratio", "ratio_lo", "ratio_hi", "p", "p_holm", "distinguishable", "note"]
     return pd.DataFrame(rows, columns=columns)
+
+
+def mean_ci(values: np.ndarray, *, key: str) -> tuple[float, float, float]:
+    """Mean of `values` and its 95% bootstrap CI (BCa, seeded by `key`); NaN ends below 2 values."""
+    x = np.asarray(values, dtype=float)
+    if x.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    mean = float(np.mean(x))
+    if x.size < 2 or np.ptp(x) == 0:
+        return (mean, mean, mean) if x.size >= 2 else (mean, float("nan"), float("nan"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = sps.bootstrap((x,), np.mean, vectorized=True, n_resamples=RESAMPLES, confidence_level=CONFIDENCE,
+                               method="BCa", rng=_rng(f"{key}/mean"))
+    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+@dataclass(frozen=True)
+class PolicySummary:
+    """One policy's metric on one surface over its converged runs (all ok runs for
+    metrics that need no convergence)."""
+
+    policy: str
+    mean: float
+    low: float
+    high: float
+    used: int  # runs the mean is over
+    converged: int
+    ok: int
+
+
+def policy_summary(results: CampaignResults, surface: str, metric: MetricDef, policy: str,
+                   *, flags: pd.Series | None = None) -> PolicySummary:
+    """The mean of `metric` with its 95% CI for `policy` on `surface` (``nrmse_common`` has none:
+    it is defined per pair)."""
+    flags = converged_flags(results) if flags is None else flags
+    m = results.metrics
+    mask = (m["surface"] == surface) & (m["policy"] == policy) & (m["status"] == "ok")
+    ok = int(mask.sum())
+    converged = int((mask & flags).sum())
+    if metric.key == "nrmse_common":
+        return PolicySummary(policy, float("nan"), float("nan"), float("nan"), 0, converged, ok)
+    use = mask & flags if metric.needs_convergence else mask
+    values = m.loc[use, metric.key].to_numpy(dtype=float)
+    mean, low, high = mean_ci(values, key=f"{surface}/{metric.key}/{policy}")
+    return PolicySummary(policy, mean, low, high, int(values.size), converged, ok)

@@ -1,0 +1,176 @@
+"""``report/findings.md``: plain sentences generated from the paired statistics.
+
+For each surface and metric of `experiments.stats.metric_defs`:
+
+- **best**: the policy with the lowest mean over its converged runs, among the policies that
+  converged in at least half of their stored runs (others are named as not ranked, with their
+  counts: an "energy to convergence" of a run that never converged is just what it spent). Its
+  mean carries a 95% bootstrap CI (`experiments.stats.mean_ci`).
+- **runner-up**: the second lowest, compared with the best pair by pair (same tests as the
+  baseline comparisons; Holm-adjusted over this surface's best-vs-runner-up family, one test
+  per metric). "Not distinguishable from noise" when Holm p >= 0.05 or the CI contains 0.
+- **against each baseline**: the policies whose paired difference is distinguishable (lower or
+  higher, with the ratio of means and its CI) and those that are not.
+
+NRMSE at a common cost is defined per pair, so it has no per-policy mean: its sentence names
+the largest distinguishable reduction against each baseline and lists the rest as above.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from experiments.results import CampaignResults
+from experiments.stats import (
+    ALPHA,
+    MetricDef,
+    PolicySummary,
+    compare,
+    converged_flags,
+    cost_kind,
+    holm,
+    metric_defs,
+    pairs,
+    policy_summary,
+)
+
+
+def _value(x: float, metric: MetricDef) -> str:
+    unit = f" {metric.unit}" if metric.unit else ""
+    return f"{x * metric.scale:.3g}{unit}" if np.isfinite(x) else "n/a"
+
+
+def _ci(low: float, high: float, metric: MetricDef | None = None, what: str = "pairs") -> str:
+    scale = 1.0 if metric is None else metric.scale
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return f"no CI: fewer than 2 {what}"
+    return f"95% CI {low * scale:.3g} to {high * scale:.3g}"
+
+
+def _p(p: float) -> str:
+    return "n/a" if not np.isfinite(p) else ("< 0.0001" if p < 1e-4 else f"{p:.2g}")
+
+
+def ranking(results: CampaignResults, surface: str, metric: MetricDef, flags: pd.Series) -> tuple[list[PolicySummary], list[PolicySummary]]:
+    """`(ranked, unranked)`: policies with a mean, lowest first; those that converged in under half their runs."""
+    summaries = [policy_summary(results, surface, metric, p, flags=flags) for p in results.policies]
+    ranked = [s for s in summaries if s.ok and (not metric.needs_convergence or 2 * s.converged >= s.ok) and np.isfinite(s.mean)]
+    unranked = [s for s in summaries if s not in ranked and s.ok]
+    return sorted(ranked, key=lambda s: (s.mean, results.policies.index(s.policy))), unranked
+
+
+def runner_up_tests(results: CampaignResults, surface: str, flags: pd.Series) -> dict[str, dict]:
+    """Per metric with a ranking: the paired comparison of best against runner-up, Holm-adjusted."""
+    tests: dict[str, dict] = {}
+    for metric in metric_defs(results):
+        if metric.key == "nrmse_common":
+            continue
+        ranked, _ = ranking(results, surface, metric, flags)
+        if len(ranked) < 2:
+            continue
+        best, second = ranked[0].policy, ranked[1].policy
+        pr = pairs(results, surface, metric, best, second, flags=flags)
+        tests[metric.key] = {"best": best, "second": second, "excluded": pr.excluded,
+                             **compare(pr.policy, pr.baseline, key=f"{surface}/{metric.key}/{best}/{second}/runner-up")}
+    adjusted = holm([t["p"] for t in tests.values()])
+    for test, p in zip(tests.values(), adjusted):
+        test["p_holm"] = float(p)
+        test["distinguishable"] = bool(np.isfinite(p) and p < ALPHA and np.isfinite(test["diff_lo"])
+                                       and not test["diff_lo"] <= 0.0 <= test["diff_hi"])
+    return tests
+
+
+def _against(rows: pd.DataFrame, baseline: str, metric: MetricDef) -> str:
+    rows = rows[(rows["baseline"] == baseline) & (rows["n"] > 0)]
+    if rows.empty:
+        return f"Against {baseline}: no usable pairs."
+    def item(r) -> str:
+        return f"{r.policy} (ratio {r.ratio:.3g}, {_ci(r.ratio_lo, r.ratio_hi)}, Holm p {_p(r.p_holm)})"
+    lower = [item(r) for r in rows.itertuples() if r.distinguishable and r.diff < 0]
+    higher = [item(r) for r in rows.itertuples() if r.distinguishable and r.diff > 0]
+    same = [r.policy for r in rows.itertuples() if not r.distinguishable]
+    parts = []
+    if lower:
+        parts.append("distinguishably lower for " + "; ".join(lower))
+    if higher:
+        parts.append("distinguishably higher for " + "; ".join(higher))
+    if same:
+        parts.append("not distinguishable from noise for " + ", ".join(same))
+    excluded = int(rows["excluded"].sum())
+    tail = f" ({excluded} pair(s) left out: a run did not converge)" if excluded else ""
+    return f"Against {baseline}{tail}: " + "; ".join(parts) + "."
+
+
+def _common_best(rows: pd.DataFrame, baseline: str, metric: MetricDef) -> str:
+    better = rows[(rows["baseline"] == baseline) & rows["distinguishable"] & (rows["diff"] < 0)]
+    if better.empty:
+        return f"No policy has a distinguishably lower {metric.label} than {baseline}."
+    r = better.sort_values(["ratio", "policy"]).iloc[0]
+    return (f"The largest distinguishable reduction against {baseline} is {r.policy}'s: ratio {r.ratio:.3g} "
+            f"({_ci(r.ratio_lo, r.ratio_hi)}, {int(r.n)} pairs).")
+
+
+def surface_findings(results: CampaignResults, surface: str, table: pd.DataFrame, baselines: Sequence[str]) -> list[str]:
+    """The findings section of one surface (Markdown lines)."""
+    flags = converged_flags(results)
+    here = table[table["surface"] == surface]
+    trials = int(results.config["trials"])
+    cost = cost_kind(results)
+    lines = [f"## {surface}", "", f"{trials} paired trial(s) per policy; cost = {'measured energy' if cost == 'energy' else 'planar distance (no energy measured)'}."]
+    m = results.metrics
+    counts = []
+    for policy in results.policies:
+        mask = (m["surface"] == surface) & (m["policy"] == policy) & (m["status"] == "ok")
+        counts.append((policy, int((mask & flags).sum()), int(mask.sum())))
+    short = [f"{p} ({c}/{n})" for p, c, n in counts if c < n]
+    lines.append("Converged within the budget: " + ("every run of every policy." if not short else
+                 f"every run except for {', '.join(short)}; their non-converged runs are left out of the "
+                 "convergence-based comparisons."))
+    lines.append("")
+    runner = runner_up_tests(results, surface, flags)
+    for metric in metric_defs(results):
+        rows = here[here["metric"] == metric.key]
+        unit = f" ({metric.unit})" if metric.unit else ""
+        sentences = []
+        if metric.key == "nrmse_common":
+            sentences.append("Every pair counts (no convergence rule): each pair is compared at the smaller of its two total costs.")
+            sentences += [_common_best(rows, b, metric) for b in baselines]
+        else:
+            ranked, unranked = ranking(results, surface, metric, flags)
+            if ranked:
+                b = ranked[0]
+                sentences.append(f"Lowest for **{b.policy}**: {_value(b.mean, metric)} ({_ci(b.low, b.high, metric, 'runs')}; "
+                                 f"mean over {b.used} run(s)).")
+            test = runner.get(metric.key)
+            if test is not None and test["n"] == 0:
+                sentences.append(f"The runner-up, {test['second']} ({_value(ranked[1].mean, metric)}), has no trial in "
+                                 "which both it and the best converged: no paired comparison.")
+            elif test is not None:
+                verdict = ("distinguishable" if test["distinguishable"] else "not distinguishable from noise")
+                sentences.append(f"The runner-up, {test['second']} ({_value(ranked[1].mean, metric)}), is {verdict}: "
+                                 f"paired difference {_value(test['diff'], metric)} ({_ci(test['diff_lo'], test['diff_hi'], metric)}, "
+                                 f"Holm p {_p(test['p_holm'])}, {test['n']} pairs).")
+            if unranked:
+                sentences.append("Not ranked (converged in under half of their runs): "
+                                 + ", ".join(f"{s.policy} ({s.converged}/{s.ok})" for s in unranked) + ".")
+        sentences += [_against(rows, b, metric) for b in baselines]
+        lines += [f"- **{metric.label}{unit}.** " + " ".join(sentences), ""]
+    return lines
+
+
+def findings_markdown(results: CampaignResults, table: pd.DataFrame, baselines: Sequence[str]) -> str:
+    """The whole findings page."""
+    lines = [f"# Findings: campaign {results.config['name']!r}", "",
+             "Generated from the stored results by `costal report`: every number below is a paired comparison over "
+             "trials (`stats_<surface>.md` has them all). Lower is better on every metric. A difference is called "
+             f"distinguishable when its Holm-adjusted Wilcoxon signed-rank p is below {ALPHA} and its 95% paired "
+             "bootstrap CI excludes 0; otherwise it is not distinguishable from noise. Ratios are mean(policy) / "
+             "mean(baseline).", ""]
+    if not baselines:
+        lines += ["No baseline policy is in this campaign (give one with `costal report --baseline POLICY`).", ""]
+    for surface in results.surfaces:
+        lines += surface_findings(results, surface, table, baselines)
+    return "\n".join(lines).rstrip() + "\n"

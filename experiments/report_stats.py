@@ -1,0 +1,67 @@
+"""The report's statistics pages, written from stored results only (called by `experiments.report`).
+
+Writes into the report directory:
+
+- ``stats_<surface>.csv`` / ``.md`` and ``statistics.md``: every paired comparison of
+  `experiments.stats.comparison_table` (policy against each baseline, every metric);
+- ``findings.md``: the sentences of `experiments.findings`;
+- ``fig_pareto_<surface>.png``: cost against NRMSE at convergence with 95% CIs and the Pareto
+  front (`experiments.figures_pareto`);
+- ``hypotheses.md``: the paper's claims (`experiments.hypotheses`), when the campaign has a
+  policy that any of them needs.
+
+Every number is seeded or exact, so the text files are byte-identical for the same stored results.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from costal.rundir import atomic_write
+from experiments.config import slug
+from experiments.figures import save
+from experiments.figures_pareto import pareto_ci_figure
+from experiments.findings import findings_markdown
+from experiments.hypotheses import evaluate, hypotheses_markdown
+from experiments.results import CampaignResults
+from experiments.stats import baselines_for, comparison_table, metric_defs
+from experiments.tables import stats_markdown
+
+
+def _write(path: Path, text: str) -> Path:
+    atomic_write(path, lambda h: h.write(text.encode("utf-8")))
+    return path
+
+
+def write_statistics(results: CampaignResults, out: Path, *, baselines: Sequence[str] | None = None) -> list[Path]:
+    """Write the statistics, findings, Pareto figures and hypotheses pages; returns the files.
+
+    Args:
+        results: the stored campaign.
+        out: the report directory.
+        baselines: policies every other policy is compared against (None: those of
+            `experiments.stats.DEFAULT_BASELINES` in the campaign).
+
+    Raises:
+        InputError: a named baseline is not a policy of the campaign.
+    """
+    chosen = baselines_for(results, baselines)
+    table = comparison_table(results, chosen)
+    defs = metric_defs(results)
+    written: list[Path] = []
+    sections = []
+    for surface in results.surfaces:
+        rows = table[table["surface"] == surface]
+        text = stats_markdown(rows, surface, defs)
+        sections.append(text)
+        written.append(_write(out / f"stats_{slug(surface)}.csv", rows.to_csv(index=False, float_format="%.10g")))
+        written.append(_write(out / f"stats_{slug(surface)}.md", text))
+    written.append(_write(out / "statistics.md", "\n".join(sections)))
+    written.append(_write(out / "findings.md", findings_markdown(results, table, chosen)))
+    for surface in results.surfaces:
+        written.append(save(pareto_ci_figure(results, surface), out / f"fig_pareto_{slug(surface)}.png"))
+    verdicts = evaluate(results)
+    if any(v.outcome != "not testable" for v in verdicts):
+        written.append(_write(out / "hypotheses.md", hypotheses_markdown(results, verdicts)))
+    return written
