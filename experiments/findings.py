@@ -166,7 +166,8 @@ def findings_markdown(results: CampaignResults, table: pd.DataFrame, baselines: 
     lines = [f"# Findings: campaign {results.config['name']!r}", "",
              "Generated from the stored results by `costal report`: every number below is a paired comparison over "
              "trials (`stats_<surface>.md` has them all). Lower is better on every metric. A difference is called "
-             f"distinguishable when its Holm-adjusted Wilcoxon signed-rank p is below {ALPHA} and its 95% paired "
+             f"distinguishable when its Wilcoxon signed-rank p, Holm-adjusted over the policies compared with the same "
+             f"baseline on the same metric, is below {ALPHA} and its 95% paired "
              "bootstrap CI excludes 0; otherwise it is not distinguishable from noise. Ratios are mean(policy) / "
              "mean(baseline).", ""]
     if not baselines:

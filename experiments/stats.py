@@ -44,8 +44,10 @@ For each (surface, metric, policy, baseline):
   differences dropped, its ``auto`` method: exact for up to 50 pairs without ties). When every
   difference is zero, `p = 1`. With fewer than 6 non-zero differences no outcome can reach
   `p < 0.05` (the exact two-sided minimum at 5 is 0.0625); the row says so.
-- the Holm-adjusted p-value (`holm`) over the family of every comparison of that surface
-  (all metrics, policies and baselines).
+- the Holm-adjusted p-value (`holm`) over the family of one question: every policy against one
+  baseline on one metric and surface. (A family of a whole surface would make the test
+  powerless at the paper's 10 trials: ten same-sign pairs give the smallest two-sided p a
+  signed-rank test can, 2 / 1024, and Holm multiplies the smallest p by the family's size.)
 
 A difference is *distinguishable* when its Holm-adjusted p is below 0.05 and its confidence
 interval excludes 0; otherwise it is not distinguishable from noise.
@@ -302,8 +304,16 @@ def baselines_for(results: CampaignResults, baselines: Sequence[str] | None) -> 
     return list(dict.fromkeys(baselines))
 
 
+def _adjust(family: list[dict]) -> None:
+    """Holm-adjust a family of comparison rows in place and mark the distinguishable ones."""
+    for row, p in zip(family, holm([r["p"] for r in family])):
+        row["p_holm"] = float(p)
+        row["distinguishable"] = bool(np.isfinite(p) and p < ALPHA and np.isfinite(row["diff_lo"])
+                                      and not row["diff_lo"] <= 0.0 <= row["diff_hi"])
+
+
 def comparison_table(results: CampaignResults, baselines: Sequence[str] | None = None) -> pd.DataFrame:
-    """Every (surface, metric, policy, baseline) comparison, Holm-adjusted per surface.
+    """Every (surface, metric, policy, baseline) comparison, Holm-adjusted per (surface, metric, baseline).
 
     Columns: surface, metric, policy, baseline, n, excluded, missing, mean_policy, mean_baseline,
     diff, diff_lo, diff_hi, ratio, ratio_lo, ratio_hi, p, p_holm, distinguishable, note.
@@ -313,9 +323,9 @@ def comparison_table(results: CampaignResults, baselines: Sequence[str] | None =
     rows = []
     for surface in results.surfaces:
         traces = cost_traces(results, surface)
-        start = len(rows)
         for metric in metric_defs(results):
             for baseline in chosen:
+                start = len(rows)
                 for policy in results.policies:
                     if policy == baseline:
                         continue
@@ -324,11 +334,7 @@ def comparison_table(results: CampaignResults, baselines: Sequence[str] | None =
                            **compare(pr.policy, pr.baseline, key=f"{surface}/{metric.key}/{policy}/{baseline}"),
                            "excluded": pr.excluded, "missing": pr.missing}
                     rows.append(row)
-        adjusted = holm([r["p"] for r in rows[start:]])
-        for row, p in zip(rows[start:], adjusted):
-            row["p_holm"] = float(p)
-            row["distinguishable"] = bool(np.isfinite(p) and p < ALPHA and not (row["diff_lo"] <= 0.0 <= row["diff_hi"])
-                                          and np.isfinite(row["diff_lo"]))
+                _adjust(rows[start:])
     columns = ["surface", "metric", "policy", "baseline", "n", "excluded", "missing", "mean_policy", "mean_baseline",
                "diff", "diff_lo", "diff_hi", "ratio", "ratio_lo", "ratio_hi", "p", "p_holm", "distinguishable", "note"]
     return pd.DataFrame(rows, columns=columns)

@@ -120,8 +120,8 @@ def stats_markdown(frame: pd.DataFrame, surface: str, defs: tuple) -> str:
     """
     lines = [f"### {surface}: paired comparisons against the baselines", "",
              "Differences are policy − baseline (lower is better on every metric); ratio = mean(policy) / mean(baseline); "
-             "[95% paired bootstrap CI]; p: Wilcoxon signed-rank, two-sided; Holm: adjusted over this surface's "
-             "comparisons; * = distinguishable (Holm p < 0.05 and CI excluding 0). pairs: used (non-converged excluded, "
+             "[95% paired bootstrap CI]; p: Wilcoxon signed-rank, two-sided; Holm: adjusted over the policies compared "
+             "with one baseline on one metric; * = distinguishable (Holm p < 0.05 and CI excluding 0). pairs: used (non-converged excluded, "
              "failed or missing).", ""]
     for metric in defs:
         rows = frame[frame["metric"] == metric.key]
