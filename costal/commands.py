@@ -64,7 +64,7 @@ def add_loop_options(parser: argparse.ArgumentParser) -> None:
                         help="learner fitting preset: paper (default; gpytorch), faithful (the same fit on the fast backend) or fast")
     parser.add_argument("--budget", type=int, help="active-learning iterations (default: grid points / 4)")
     parser.add_argument("--compat", action="append", metavar="NAMES",
-                        help="reference-script behaviours: scripts, sqrt-horizon, width-score, script-walk, unsampled-rmse, settling")
+                        help="reference-script behaviours: scripts, sqrt-horizon, width-score, script-walk, unsampled-rmse, settling, rank-index")
 
 
 def surface_options(args: argparse.Namespace) -> dict[str, Any]:
