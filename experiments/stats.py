@@ -99,7 +99,7 @@ def metric_defs(results: CampaignResults) -> tuple[MetricDef, ...]:
     """The compared metrics of this campaign (energy ones where energy was measured)."""
     energy = cost_kind(results) == "energy"
     cost = (MetricDef("energy_c_J", "energy to convergence", "kJ", True, 1e-3) if energy
-            else MetricDef("d_c", "distance to convergence (d_c)", "grid widths", True))
+            else MetricDef("d_c", "distance to convergence d_c", "grid widths", True))
     combined = (MetricDef("e_energy", "e_energy", "", True) if energy else MetricDef("e_dc", "e_dc", "", True))
     common = MetricDef("nrmse_common", f"NRMSE at a common {'energy' if energy else 'distance'}", "", False)
     return (cost, MetricDef("path_c_m", "path to convergence", "m", True), MetricDef("e_n", "NRMSE at convergence", "", True),
