@@ -169,3 +169,53 @@ def test_rank_index_is_a_named_compat_option_in_scripts():
     assert Compat.parse("scripts").rank_index
     assert not Compat().rank_index
     assert "rank-index" in Compat.parse("rank-index").names()
+
+
+class _StubFit:
+    """A fitted 'GP' whose variance rises with grid position: `var = x1 + 10 x2 + 100`."""
+
+    fit_seconds = 0.0
+
+    class hyperparameters:  # noqa: N801 - stands in for `models.Hyperparameters`
+        @staticmethod
+        def take(index):
+            return None
+
+    def __init__(self, batch: int) -> None:
+        self.batch = batch
+
+    def predict(self, Xc):
+        from types import SimpleNamespace
+
+        var = Xc[..., 0] + 10.0 * Xc[..., 1] + 100.0
+        return SimpleNamespace(mean=np.zeros_like(var), var=var, noise=np.zeros(self.batch))
+
+
+class _StubLearner:
+    def fit(self, X, y, *, init=None):
+        return _StubFit(X.shape[0])
+
+
+def test_rank_index_in_the_loop_visits_the_position_of_the_argmax_as_a_grid_index():
+    from costal.loop import LoopConfig, RunSpec, run_lockstep
+    from costal.movers import make_mover
+    from costal.surfaces import get_surface
+
+    surface = get_surface("parabola")
+    picks = {}
+    for compat in (Compat(), Compat(rank_index=True)):
+        [result] = run_lockstep(surface, [RunSpec(policy="conventional", trial=0)], seed=0,
+                                mover=make_mover("kinematic", surface), config=LoopConfig(budget=6, compat=compat),
+                                learner=_StubLearner())
+        rows = result.records
+        sampled = set(rows.loc[rows["phase"] == "init", "index"])
+        chosen = []
+        for index in rows.loc[rows["phase"] == "al", "index"]:
+            candidates = sorted(set(range(surface.size)) - sampled)
+            # The variance is largest at the highest grid index, the last candidate.
+            expected = candidates[-1] if not compat.rank_index else min(c for c in candidates if c >= len(candidates) - 1)
+            assert index == expected
+            chosen.append(index)
+            sampled.add(index)
+        picks[compat.rank_index] = chosen
+    assert picks[False] != picks[True]
