@@ -41,7 +41,9 @@ For each (surface, metric, policy, baseline):
   report is byte-identical however often and in whatever order it is written. When every pair
   has the same difference the interval is that value (BCa is undefined there).
 - the two-sided Wilcoxon signed-rank p-value of the differences (`scipy.stats.wilcoxon`, zero
-  differences dropped, its ``auto`` method: exact for up to 50 pairs without ties). When every
+  differences dropped, its ``auto`` method: the exact null distribution for up to 50 pairs
+  without ties or zeros; with them, all sign permutations for up to 13 pairs, else the normal
+  approximation). When every
   difference is zero, `p = 1`. With fewer than 6 non-zero differences no outcome can reach
   `p < 0.05` (the exact two-sided minimum at 5 is 0.0625); the row says so.
 - the Holm-adjusted p-value (`holm`) over the family of one question: every policy against one
