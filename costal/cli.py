@@ -5,7 +5,8 @@ Subcommands: ``run`` (Algorithm 1 for one surface, several policies and trials i
 commands live with the packages that implement them and are loaded when used, so the core
 stays free of their dependencies (see `costal.commands`).
 
-Every `CostalError` becomes a one-line message on stderr and exit status 2; no traceback.
+Every `CostalError` becomes a one-line message on stderr and its `exit_status` (2 for bad input,
+74 for a storage fault, 75 for a busy store); no traceback.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> 
         code = args.handler(args)
     except CostalError as exc:
         print(f"costal: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_USAGE
+        return int(getattr(exc, "exit_status", EXIT_USAGE))
     except KeyboardInterrupt:
         print("costal: interrupted; rerun the same command to resume a campaign", file=sys.stderr)
         return 130

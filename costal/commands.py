@@ -85,13 +85,17 @@ def loop_config(args: argparse.Namespace):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """Handler of ``costal run``: ``--out`` is checked before any computing (`costal.rundir`)."""
+    import time
+    from dataclasses import asdict
+
     from tqdm import tqdm
 
     from costal.loop import RunSpec, run_lockstep
     from costal.movers import make_mover
     from costal.policies import make_policy
-    from costal.provenance import versions
-    from costal.rundir import write_run_dir
+    from costal.rundir import prepare_out_dir, run_config, write_run_dir
+    from costal.store import RunKey
     from costal.summary import format_summary
     from costal.surfaces import get_surface
 
@@ -102,31 +106,31 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
     config = loop_config(args)
-    from models import configure_threads
-
-    configure_threads(args.threads)
     policies = list(args.policies or DEFAULT_POLICIES)
     for spec in policies:
         make_policy(spec, config.compat)  # validate every spec before any work
+    keys = [RunKey(surface=args.surface, policy=p, trial=t) for t in range(args.trials) for p in policies]
+    out = prepare_out_dir(args.out, keys, [args.surface])
+    from models import configure_threads
+
+    configure_threads(args.threads)
     surface = get_surface(args.surface, **surface_options(args))
     budget = config.budget_for(surface)
     mover = make_mover(args.mover, surface)
     specs = [RunSpec(policy=p, trial=t) for t in range(args.trials) for p in policies]
+    start = time.perf_counter()
     with tqdm(total=budget + 1, desc=f"{surface.name} x{len(specs)} runs", unit="it", leave=False) as bar:
         results = run_lockstep(surface, specs, seed=args.seed, mover=mover, config=config,
                                progress=lambda i, n: bar.update(1))
-    out = Path(args.out).expanduser()
-    write_run_dir(out, results, {
-        "command": "run", "surface": surface.name, "surface_options": surface_options(args),
-        "policies": policies, "trials": args.trials, "seed": args.seed, "mover": args.mover, "mover_options": {},
-        "fit": args.fit, "budget": budget, "compat": config.compat.names(),
-        "world_scale": {"horizontal_m": surface.world_scale.horizontal_m, "vertical_m": surface.world_scale.vertical_m},
-        "versions": versions(),
-    })
+    stored = run_config(surface=args.surface, surface_options=surface_options(args), policies=policies,
+                        trials=args.trials, seed=args.seed, mover=args.mover, mover_options={}, fit=args.fit,
+                        fit_resolved=asdict(config.fit), budget=args.budget, walk=asdict(config.walk),
+                        compat=config.compat.names())
+    write_run_dir(out, results, config=stored, surface=surface, budget=budget, wall_s=time.perf_counter() - start)
     print(format_summary(results))
-    print(f"wrote {out}")
+    print(f"wrote {out.path}")
     if args.video or args.still:
-        for path in render_with_plugin(out, still=args.still, video=args.video):
+        for path in render_with_plugin(out.path, still=args.still, video=args.video):
             print(f"wrote {path}")
     failed = [r for r in results if not r.ok]
     return 1 if failed else 0

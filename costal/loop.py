@@ -78,7 +78,9 @@ class RunSpec:
     trial: int
 
     def run_id(self, surface: str) -> str:
-        return f"{surface}/{self.policy}/trial{self.trial:03d}"
+        from costal.store.runs import run_id
+
+        return run_id(surface, self.policy, self.trial)
 
 
 class _Run:

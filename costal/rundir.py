@@ -1,106 +1,141 @@
-"""A run directory: what `costal run` writes, and what `costal render` and reports read.
+"""A run directory: what ``costal run`` writes, a store of one unit (`costal.store`).
 
-Layout:
-- ``records.parquet``: the tidy per-sample table of every run (`costal.records.COLUMNS`);
-- ``metrics.json``: one object per run: identity, Section IV metrics, error if any;
-- ``trajectories.npz``: every leg's `(k, 4)` world-frame trajectory, keyed ``RUNINDEX_LEG``;
-- ``config.json``: the resolved options and package versions.
+A ``costal run --out DIR`` directory has a campaign's layout and is written and read by the same
+code: ``campaign.json`` (kind ``run``: the options in a campaign's resolved form, so reports and
+renders read both alike), ``manifest.json``, ``surfaces/<surface>.parquet`` and
+``runs/<surface>/<policy>/trialNNN.{parquet,traj.parquet,json}``. So ``costal render DIR`` and
+``costal report DIR`` work on it as on a campaign.
 
-Files are written to a temporary name and renamed, so a reader never sees a partial file.
+`prepare_out_dir` checks ``--out`` before any computing: an empty name, an existing file or
+device, a path under a file, a dangling or looping link, a name too long for the file system, a
+directory that holds a campaign or files costal did not write, and a directory that cannot be
+created or written are each refused with one line. A directory holding an earlier ``costal run``
+is replaced (only the files that run recorded are removed).
 """
 
 from __future__ import annotations
 
-import json
 import os
-import tempfile
-from collections.abc import Callable, Sequence
+import platform
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, IO
+from typing import Any
 
-import numpy as np
-import pandas as pd
-
-from costal.errors import DataError
+from costal.errors import DataError, InputError
 from costal.records import RunResult
+from costal.store.files import atomic_write, canonical_sha256, sha256, storage_error, write_json
+from costal.store.manifest import Manifest, Session, UnitEntry, now
+from costal.store.runs import FORMAT, RunKey, parquet_bytes
+from costal.store.store import HEADER, RunStore
+from costal.store.surfaces import grid_frame, surface_digest, surface_info
+from costal.surfaces.base import Surface
 
-RECORDS = "records.parquet"
-METRICS = "metrics.json"
-TRAJECTORIES = "trajectories.npz"
-CONFIG = "config.json"
-
-
-def atomic_write(path: Path, write: Callable[[IO[bytes]], None]) -> None:
-    """Write `path` through `write(handle)` into a temporary file, fsync, then rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+__all__ = ["OutDir", "atomic_write", "prepare_out_dir", "write_json"]
+UNIT = "run"
 
 
-def write_json(path: Path, payload: Any) -> None:
-    text = json.dumps(payload, indent=2, sort_keys=True, default=_jsonable).encode("utf-8")
-    atomic_write(path, lambda h: h.write(text))
+@dataclass(frozen=True)
+class OutDir:
+    """A checked ``--out`` directory (it exists and is writable; see `prepare_out_dir`)."""
+
+    path: Path
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"cannot write {type(value).__name__} to JSON")
+def prepare_out_dir(out: str | os.PathLike[str], keys: Sequence[RunKey] = (), surfaces: Sequence[str] = ()) -> OutDir:
+    """Check ``--out`` before computing and create it (module docstring).
 
-
-def metrics_rows(results: Sequence[RunResult]) -> list[dict[str, Any]]:
-    """One JSON-ready object per run: identity, metrics (None when failed) and error."""
-    rows = []
-    for result in results:
-        first = result.records.iloc[0] if len(result.records) else None
-        identity = {
-            "run_id": result.run_id,
-            "surface": None if first is None else str(first["surface"]),
-            "policy": None if first is None else str(first["policy"]),
-            "trial": None if first is None else int(first["trial"]),
-        }
-        rows.append({**identity, "metrics": None if result.metrics is None else result.metrics.as_dict(), "error": result.error})
-    return rows
-
-
-def write_run_dir(out: Path, results: Sequence[RunResult], config: dict[str, Any]) -> None:
-    """Write the run directory layout (module docstring) for `results`."""
-    out = Path(out)
-    frame = pd.concat([r.records for r in results], ignore_index=True)
-    atomic_write(out / RECORDS, lambda h: frame.to_parquet(h, index=False))
-    arrays = {f"{k:04d}_{j:04d}": t for k, r in enumerate(results) for j, t in enumerate(r.trajectories)}
-    atomic_write(out / TRAJECTORIES, lambda h: np.savez_compressed(h, **arrays))
-    write_json(out / METRICS, metrics_rows(results))
-    write_json(out / CONFIG, config)
-
-
-def read_run_dir(out: Path) -> tuple[pd.DataFrame, list[dict[str, Any]], dict[str, list[np.ndarray]], dict[str, Any]]:
-    """Read a run directory: records, metrics rows, trajectories by run id, config.
+    Args:
+        out: the ``--out`` argument as given.
+        keys: the runs that will be written (their file names are checked too).
+        surfaces: the surface names whose grids will be written.
 
     Raises:
-        DataError: when a file is missing (naming the command that writes it).
+        InputError: a path that cannot hold a run directory (the message says why and what to do).
+        StorageError: the directory cannot be created or written (read-only, permission, full).
     """
-    out = Path(out)
-    for name in (RECORDS, METRICS, CONFIG):
-        if not (out / name).is_file():
-            raise DataError(f"{out} is not a run directory: {name} is missing; create one with `costal run ... --out {out}`")
-    records = pd.read_parquet(out / RECORDS)
-    metrics = json.loads((out / METRICS).read_text())
-    config = json.loads((out / CONFIG).read_text())
-    trajectories: dict[str, list[np.ndarray]] = {m["run_id"]: [] for m in metrics}
-    if (out / TRAJECTORIES).is_file():
-        with np.load(out / TRAJECTORIES) as data:
-            for key in sorted(data.files):
-                k = int(key.split("_")[0])
-                trajectories[metrics[k]["run_id"]].append(data[key])
-    return records, metrics, trajectories, config
+    text = os.fspath(out)
+    if not text.strip():
+        raise InputError(f"--out must name a directory, got {text!r}")
+    path = Path(text).expanduser()
+    store = RunStore(path)
+    problems = store.check_writable(keys, surfaces)
+    if problems:
+        raise InputError(problems[0])
+    for ancestor in [path, *path.parents]:
+        if ancestor.exists() and not ancestor.is_dir():
+            what = "exists and is not a directory" if ancestor == path else f"is under {ancestor}, which is a file"
+            raise InputError(f"--out {path} {what}; choose a directory path")
+    if (path / HEADER).exists():
+        _existing_kind(store)
+    elif store.holds_foreign_files():
+        raise InputError(f"--out {path} is not empty and holds no costal run; costal never deletes files it did not "
+                         "write, so choose a new or empty directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".costal-probe-{os.getpid()}.tmp"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise storage_error(exc, path, "creating") from None
+    return OutDir(path)
+
+
+def _existing_kind(store: RunStore) -> None:
+    try:
+        kind = store.read_header().get("kind", "campaign")
+    except DataError:
+        return  # a damaged earlier run directory: replaced like an intact one
+    if kind != "run":
+        raise InputError(f"--out {store.root} holds a costal {kind}; `costal run` never overwrites one, choose another --out")
+
+
+def run_config(*, surface: str, surface_options: dict[str, Any], policies: Sequence[str], trials: int, seed: int,
+               mover: str, mover_options: dict[str, Any], fit: str, fit_resolved: dict[str, Any], budget: int | None,
+               walk: dict[str, Any], compat: Sequence[str]) -> dict[str, Any]:
+    """The options of a ``costal run`` in a campaign's resolved form (``campaign.json``'s ``config``)."""
+    return {
+        "name": "run", "description": "costal run", "seed": seed, "trials": trials, "chunk_trials": trials,
+        "surfaces": [{"name": surface, "options": dict(surface_options)}], "policies": list(policies),
+        "mover": {"name": mover, "options": dict(mover_options)}, "budget": budget, "walk": dict(walk),
+        "compat": list(compat), "fit": {"preset": fit, "overrides": {}, "resolved": dict(fit_resolved)}, "render": None,
+    }
+
+
+def write_run_dir(out: OutDir, results: Sequence[RunResult], *, config: dict[str, Any], surface: Surface,
+                  budget: int, wall_s: float) -> RunStore:
+    """Store `results` in `out` as a one-unit store; returns the (closed) store.
+
+    Raises:
+        StoreBusy: another process writes `out`.
+        StorageError: the file system refused a write.
+    """
+    from costal.provenance import versions
+
+    name = config["surfaces"][0]["name"]
+    grid = parquet_bytes(grid_frame(surface))
+    fingerprint = canonical_sha256({"config": {k: v for k, v in config.items() if k not in ("name", "description")},
+                                    "surface": surface_digest(surface)})
+    keys = [RunKey(surface=name, policy=p, trial=t) for t in range(config["trials"]) for p in config["policies"]]
+    header = {
+        "format": FORMAT, "kind": "run", "fingerprint": fingerprint, "config": config,
+        "surfaces": {name: surface_info(surface, budget)}, "grids": {name: sha256(grid)},
+        "units": [{"key": UNIT, "surface": name, "trials": list(range(config["trials"])), "runs": len(keys)}],
+        "versions": versions(), "created": now(),
+    }
+    store = RunStore.open(out.path, header=header, force=True, what="costal run")
+    try:
+        store.write_grid(name, grid)
+        manifest = Manifest(fingerprint=fingerprint, sessions=[Session(
+            started=now(), host=platform.node(), executor="this process", versions=versions(), finished=now(),
+            wall_s=wall_s)])
+        manifest.units[UNIT] = UnitEntry(key=UNIT, status="done", runs=[k.run_id for k in keys], wall_s=wall_s)
+        timing = {"unit_wall_s": wall_s, "unit_cpu_s": None, "worker": f"{platform.node()}:{os.getpid()}"}
+        for key, result in zip(keys, results, strict=True):
+            store.write_run(key, result, unit=UNIT, fingerprint=fingerprint, timing=timing)
+            manifest.set_run(key, store.check(key, fingerprint), UNIT)
+        manifest.updated = now()
+        store.write_manifest(manifest)
+    finally:
+        store.close()
+    return store

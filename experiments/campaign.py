@@ -1,22 +1,27 @@
 """Running a campaign: plan units, skip what is stored, run the rest, store each run as it lands.
 
-`run_campaign(config, out)` is the whole of ``costal campaign``:
+`run_campaign(config, out)` is the whole of ``costal campaign``, as named steps:
 
-1. `experiments.preflight.prepare` checks every surface, the mover and `out` (all problems at once);
-2. `CampaignStore.open` creates the directory, resumes the same campaign, or refuses another one;
-3. every unit (`experiments.units.plan_units`) whose runs are all stored intact is skipped; a unit
-   with any run missing or corrupt is rerun whole and all its runs rewritten;
-4. the executor runs the remaining units; this process alone writes the store, unit by unit,
-   and rewrites the manifest after each, so a kill loses at most the units in flight.
+1. `experiments.preflight.prepare` checks every surface, the mover and `out` (all problems at
+   once), and `_check_names` every file name the campaign will write (before any work);
+2. `CampaignStore.open_campaign` takes the directory's lock (one writer at a time), creates it,
+   resumes the same campaign, or refuses another one; the grids are stored unless already there;
+3. `_plan_resume`: every unit (`experiments.units.plan_units`) whose runs are all stored intact
+   is skipped; a unit with any run missing or corrupt is rerun whole and all its runs rewritten;
+4. `_run_units`: the executor runs the remaining units; this process alone writes the store,
+   unit by unit, and rewrites the manifest after each, so a kill loses at most the units in flight;
+5. when every run is stored, the report (`experiments.report`), then the ``[render]`` request
+   (`experiments.render_hook`), whose failure is one logged line and never blocks results.
 
 A unit that raises (a simulator failure, a dead worker) is recorded in the manifest as
 ``error`` and its runs stay missing, so the next invocation retries it; a run whose GP fit
 failed is stored as ``failed`` with its error and is not retried (it would fail the same way).
+A file-system fault (full disk) ends the invocation with one line (`costal.errors.StorageError`);
+everything stored before it stays, and rerunning resumes.
 """
 
 from __future__ import annotations
 
-import datetime as _dt
 import platform
 import sys
 import time
@@ -25,12 +30,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from costal.errors import InputError
+from costal.store import Manifest, RunKey, RunState, Session, UnitEntry
+from costal.store.files import sha256
+from costal.store.manifest import now
+from costal.store.runs import FORMAT, parquet_bytes
 from experiments.config import CampaignConfig
 from experiments.executors import Executor, make_executor
 from experiments.preflight import Prepared, prepare
-from experiments.store import FORMAT, CampaignStore, RunState
+from experiments.store import CampaignStore
 from experiments.surfaces import grid_frame
-from experiments.units import RunKey, UnitOutput, UnitTask, WorkUnit, plan_units, run_unit
+from experiments.units import UnitOutput, UnitTask, WorkUnit, plan_units, run_unit
 
 Log = Callable[[str], None]
 
@@ -48,6 +58,8 @@ class CampaignSummary:
         errors: runs of units that raised (not stored; the next invocation retries them).
         wall_s: wall time of this invocation, seconds.
         failures: ``run_id: error`` lines.
+        report: the report files written (none unless asked for and the campaign is complete).
+        rendered: the render files written.
     """
 
     out: Path
@@ -59,24 +71,28 @@ class CampaignSummary:
     errors: int
     wall_s: float
     failures: list[str] = field(default_factory=list)
+    report: list[Path] = field(default_factory=list)
+    rendered: list[str] = field(default_factory=list)
 
     @property
     def complete(self) -> bool:
         return self.ok + self.failed == self.total
 
 
-def header(prepared: Prepared, units: list[WorkUnit]) -> dict[str, Any]:
-    """The content of ``campaign.json``."""
+def header(prepared: Prepared, units: list[WorkUnit], grids: dict[str, bytes]) -> dict[str, Any]:
+    """The content of ``campaign.json`` (sealed with its checksum by the store)."""
     from costal.provenance import versions
 
     return {
         "format": FORMAT,
+        "kind": "campaign",
         "fingerprint": prepared.fingerprint,
         "config": prepared.config.resolved(),
         "surfaces": prepared.surfaces,
+        "grids": {name: sha256(data) for name, data in grids.items()},
         "units": [{"key": u.key, "surface": u.surface, "trials": list(u.trials), "runs": len(u.runs())} for u in units],
         "versions": versions(),
-        "created": _now(),
+        "created": now(),
     }
 
 
@@ -88,84 +104,131 @@ def run_campaign(
     force: bool = False,
     progress: bool = True,
     log: Log | None = None,
+    report: bool = False,
 ) -> CampaignSummary:
-    """Run (or resume) `config` into directory `out`.
+    """Run (or resume) `config` into directory `out` (module docstring).
 
     Args:
         config: the resolved campaign.
         out: campaign directory (created if needed).
         executor: where units run (default: one local process per core).
-        force: discard whatever campaign `out` holds and start over.
+        force: discard the costal campaign `out` holds and start over.
         progress: show a tqdm bar of runs done, ETA and failures.
         log: where notes go (default: stderr, above the progress bar).
+        report: write ``out/report`` when every run is stored.
 
     Raises:
         InputError: preflight problems, or `out` holds another campaign and not `force`.
+        StoreBusy: another process is writing `out`.
+        StorageError: the file system refused a write (what was stored stays; rerun to resume).
     """
-    from tqdm import tqdm
-
     start = time.perf_counter()
-    log = log or (lambda message: tqdm.write(message, file=sys.stderr))
+    log = log or _stderr
     out = Path(out).expanduser()
     prepared = prepare(config, out)
     units = plan_units(config)
-    store = CampaignStore.open(out, header=header(prepared, units), force=force)
-    for name, surface in prepared.built.items():
-        store.write_grid(name, grid_frame(surface))
-    executor = executor or make_executor()
-    manifest = _start_manifest(store, prepared, executor_label=executor.describe())
-    todo: list[WorkUnit] = []
-    for unit in units:
-        keys = {key.run_id: key for key in unit.runs()}
-        states = {run_id: store.check(key, prepared.fingerprint) for run_id, key in keys.items()}
-        manifest["units"][unit.key] = {"status": "done", "runs": list(states)}
-        for run_id, state in states.items():
-            manifest["runs"][run_id] = _run_entry(store, keys[run_id], state, unit.key)
-        bad = {run_id: s for run_id, s in states.items() if not s.finished}
-        if not bad:  # keep the timing of a unit stored by an earlier session
-            timing = (next(iter(states.values())).sidecar or {}).get("timing", {})
-            manifest["units"][unit.key].update(wall_s=timing.get("unit_wall_s"), cpu_s=timing.get("unit_cpu_s"),
-                                               worker=timing.get("worker"))
-        if bad:
-            todo.append(unit)
-            manifest["units"][unit.key]["status"] = "pending"
-            for run_id, state in bad.items():
-                if state.status == "corrupt":
-                    log(f"{run_id}: {state.reason}; rerunning unit {unit.key}")
-    skipped = sum(len(u.runs()) for u in units) - sum(len(u.runs()) for u in todo)
-    store.write_manifest(_counted(manifest))
-    if todo:
-        log(f"{config.name}: {len(todo)} of {len(units)} unit(s) to run on {executor.describe()}"
-            + (f"; {skipped} run(s) already stored" if skipped else ""))
-    errors = 0
-    # Longest units first (grid points x budget x runs): the last units to finish are short
-    # ones, so workers run out of work together. Order never changes a unit's results.
-    todo.sort(key=lambda u: -_cost(prepared, u))
-    tasks = [UnitTask(unit=u, config=config, digest=prepared.digests[u.surface]) for u in todo]
-    with tqdm(total=config.run_count, initial=skipped, unit="run", desc=config.name, disable=not progress,
-              file=sys.stderr, dynamic_ncols=True) as bar:
-        bar.set_postfix(failed=_count(manifest, "failed"))
-        for task, outcome in executor.run(run_unit, tasks):
-            errors += _store_unit(store, prepared, manifest, task.unit, outcome, log)
-            store.write_manifest(_counted(manifest))
-            bar.update(len(task.unit.runs()))
-            bar.set_postfix(failed=_count(manifest, "failed"), errors=errors)
-    manifest["sessions"][-1]["finished"] = _now()
-    manifest["sessions"][-1]["wall_s"] = time.perf_counter() - start
-    store.write_manifest(_counted(manifest))
-    from experiments.render_hook import run_render_hook
+    _check_names(out, units, config)
+    grids = {name: parquet_bytes(grid_frame(surface)) for name, surface in prepared.built.items()}
+    store = CampaignStore.open_campaign(out, header=header(prepared, units, grids), force=force)
+    try:
+        for name, data in grids.items():
+            store.write_grid(name, data)
+        executor = executor or make_executor()
+        manifest = _start_manifest(store, prepared, executor.describe())
+        todo = _plan_resume(store, prepared, manifest, units, log)
+        skipped = sum(len(u.runs()) for u in units) - sum(len(u.runs()) for u in todo)
+        store.write_manifest(_stamped(manifest))
+        if todo:
+            log(f"{config.name}: {len(todo)} of {len(units)} unit(s) to run on {executor.describe()}"
+                + (f"; {skipped} run(s) already stored" if skipped else ""))
+        errors = _run_units(store, prepared, manifest, todo, executor, skipped=skipped, progress=progress, log=log)
+        manifest.sessions[-1].finished = now()
+        manifest.sessions[-1].wall_s = time.perf_counter() - start
+        store.write_manifest(_stamped(manifest))
+        complete = manifest.count("ok") + manifest.count("failed") == config.run_count
+        written = _report(store, log) if report and complete else []
+        from experiments.render_hook import run_render_hook
 
-    run_render_hook(config, store, log)
-    runs = manifest["runs"].values()
+        rendered = run_render_hook(config, store, log)
+    finally:
+        store.close()
     return CampaignSummary(
         out=out, total=config.run_count, skipped=skipped, ran=sum(len(u.runs()) for u in todo) - errors,
-        ok=_count(manifest, "ok"), failed=_count(manifest, "failed"), errors=errors,
-        wall_s=time.perf_counter() - start,
-        failures=[f"{r['run_id']}: {r['error']}" for r in runs if r["status"] in ("failed", "error")],
+        ok=manifest.count("ok"), failed=manifest.count("failed"), errors=errors, wall_s=time.perf_counter() - start,
+        failures=[f"{r.run_id}: {r.error}" for r in manifest.runs.values() if r.status in ("failed", "error")],
+        report=written, rendered=rendered,
     )
 
 
-def _store_unit(store: CampaignStore, prepared: Prepared, manifest: dict[str, Any], unit: WorkUnit,
+def _stderr(message: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(message, file=sys.stderr)
+
+
+def _check_names(out: Path, units: list[WorkUnit], config: CampaignConfig) -> None:
+    """Every file name the campaign will write fits the file system (not found out at store time)."""
+    keys = [key for unit in units for key in unit.runs()]
+    problems = CampaignStore(out).check_writable(keys, [s.name for s in config.surfaces])
+    if problems:
+        raise InputError("the campaign cannot start:\n" + "\n".join(f"  - {p}" for p in problems))
+
+
+def _start_manifest(store: CampaignStore, prepared: Prepared, executor_label: str) -> Manifest:
+    """A fresh manifest that keeps the earlier sessions of this campaign and opens a new one."""
+    from costal.provenance import versions
+
+    previous = store.read_manifest()
+    sessions = previous.sessions if previous is not None and previous.fingerprint == prepared.fingerprint else []
+    sessions.append(Session(started=now(), host=platform.node(), executor=executor_label, versions=versions()))
+    return Manifest(fingerprint=prepared.fingerprint, sessions=sessions)
+
+
+def _plan_resume(store: CampaignStore, prepared: Prepared, manifest: Manifest, units: list[WorkUnit],
+                 log: Log) -> list[WorkUnit]:
+    """Check every stored run; the units to (re)run, longest first."""
+    todo: list[WorkUnit] = []
+    for unit in units:
+        states = {key: store.check(key, prepared.fingerprint) for key in unit.runs()}
+        manifest.units[unit.key] = UnitEntry(key=unit.key, status="done", runs=[k.run_id for k in states])
+        for key, state in states.items():
+            manifest.set_run(key, state, unit.key)
+        bad = {key: s for key, s in states.items() if not s.finished}
+        if not bad:  # keep the timing of a unit stored by an earlier session
+            timing = (next(iter(states.values())).sidecar or {}).get("timing", {})
+            manifest.unit_done(unit.key, wall_s=timing.get("unit_wall_s"), cpu_s=timing.get("unit_cpu_s"),
+                               worker=timing.get("worker"))
+            continue
+        todo.append(unit)
+        manifest.units[unit.key].status = "pending"
+        for key, state in bad.items():
+            if state.status == "corrupt":
+                log(f"{key.run_id}: {state.reason}; rerunning unit {unit.key}")
+    # Longest units first (grid points x budget x runs): the last units to finish are short
+    # ones, so workers run out of work together. Order never changes a unit's results.
+    return sorted(todo, key=lambda u: -_cost(prepared, u))
+
+
+def _run_units(store: CampaignStore, prepared: Prepared, manifest: Manifest, todo: list[WorkUnit],
+               executor: Executor, *, skipped: int, progress: bool, log: Log) -> int:
+    """Run `todo` on `executor`, storing each unit as it lands; returns the runs lost to errors."""
+    from tqdm import tqdm
+
+    config = prepared.config
+    errors = 0
+    tasks = [UnitTask(unit=u, config=config, digest=prepared.digests[u.surface]) for u in todo]
+    with tqdm(total=config.run_count, initial=skipped, unit="run", desc=config.name, disable=not progress,
+              file=sys.stderr, dynamic_ncols=True) as bar:
+        bar.set_postfix(failed=manifest.count("failed"))
+        for task, outcome in executor.run(run_unit, tasks):
+            errors += _store_unit(store, prepared, manifest, task.unit, outcome, log)
+            store.write_manifest(_stamped(manifest))
+            bar.update(len(task.unit.runs()))
+            bar.set_postfix(failed=manifest.count("failed"), errors=errors)
+    return errors
+
+
+def _store_unit(store: CampaignStore, prepared: Prepared, manifest: Manifest, unit: WorkUnit,
                 outcome: UnitOutput | BaseException, log: Log) -> int:
     """Write a finished unit's runs (or record its error); returns the runs lost to an error."""
     keys = unit.runs()
@@ -174,19 +237,22 @@ def _store_unit(store: CampaignStore, prepared: Prepared, manifest: dict[str, An
     if isinstance(outcome, BaseException):
         message = f"{type(outcome).__name__}: {' '.join(str(outcome).split())}"
         log(f"unit {unit.key} failed ({message}); its {len(keys)} runs are not stored, rerun the command to retry")
-        manifest["units"][unit.key].update(status="error", error=message)
-        for key in keys:
-            manifest["runs"][key.run_id].update(status="error", error=message)
+        manifest.unit_failed(unit.key, message)
         return len(keys)
     timing = {"unit_wall_s": outcome.wall_s, "unit_cpu_s": outcome.cpu_s, "worker": outcome.worker}
     for key, result in zip(keys, outcome.results):
         sidecar = store.write_run(key, result, unit=unit.key, fingerprint=prepared.fingerprint, timing=timing)
-        manifest["runs"][key.run_id] = _run_entry(store, key, RunState(sidecar["status"], sidecar["error"] or "", sidecar), unit.key)
+        manifest.set_run(key, RunState(sidecar["status"], sidecar["error"] or "", sidecar), unit.key)
         if not result.ok:
             log(f"{key.run_id} failed: {result.error}")
-    manifest["units"][unit.key].update(status="done", wall_s=outcome.wall_s, cpu_s=outcome.cpu_s, worker=outcome.worker,
-                                       error=None)
+    manifest.unit_done(unit.key, wall_s=outcome.wall_s, cpu_s=outcome.cpu_s, worker=outcome.worker)
     return 0
+
+
+def _report(store: CampaignStore, log: Log) -> list[Path]:
+    from experiments.report import write_report
+
+    return write_report(store.root, locked=True)
 
 
 def _cost(prepared: Prepared, unit: WorkUnit) -> float:
@@ -194,42 +260,9 @@ def _cost(prepared: Prepared, unit: WorkUnit) -> float:
     return float(info["size"]) * float(info["budget"]) * len(unit.runs())
 
 
-def _start_manifest(store: CampaignStore, prepared: Prepared, *, executor_label: str) -> dict[str, Any]:
-    from costal.provenance import versions
-
-    previous = store.read_manifest() or {}
-    sessions = previous.get("sessions", []) if previous.get("fingerprint") == prepared.fingerprint else []
-    sessions.append({"started": _now(), "host": platform.node(), "executor": executor_label, "versions": versions()})
-    return {"format": FORMAT, "fingerprint": prepared.fingerprint, "runs": {}, "units": {}, "sessions": sessions}
-
-
-def _run_entry(store: CampaignStore, key: RunKey, state: RunState, unit: str) -> dict[str, Any]:
-    sidecar = state.sidecar or {}
-    files = sidecar.get("files", {})
-    return {
-        "surface": key.surface,
-        "policy": key.policy,
-        "trial": key.trial,
-        "unit": unit,
-        "status": state.status if state.finished else "pending",
-        "error": sidecar.get("error") if state.finished else (state.reason or None),
-        "sidecar": store.paths(key)[2].relative_to(store.root).as_posix(),
-        "sha256": {label: info.get("sha256") for label, info in files.items()},
-    }
-
-
-def _counted(manifest: dict[str, Any]) -> dict[str, Any]:
-    for run_id, entry in manifest["runs"].items():
-        entry["run_id"] = run_id
-    statuses = [entry["status"] for entry in manifest["runs"].values()]
-    manifest["counts"] = {s: statuses.count(s) for s in ("ok", "failed", "pending", "error")} | {"total": len(statuses)}
-    manifest["updated"] = _now()
+def _stamped(manifest: Manifest) -> Manifest:
+    manifest.updated = now()
     return manifest
 
 
-def _count(manifest: dict[str, Any], status: str) -> int:
-    return sum(1 for entry in manifest["runs"].values() if entry["status"] == status)
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+__all__ = ["CampaignSummary", "RunKey", "header", "run_campaign"]

@@ -124,7 +124,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.dry_run:
         return _dry_run(config, Path(args.out))
     executor = make_executor(workers=args.workers, scheduler=args.scheduler)
-    summary = run_campaign(config, args.out, executor=executor, force=args.force, progress=not args.no_progress)
+    summary = run_campaign(config, args.out, executor=executor, force=args.force, progress=not args.no_progress,
+                           report=not args.no_report)
     print(f"{summary.out}: {summary.ok + summary.failed}/{summary.total} runs stored "
           f"({summary.ran} run now, {summary.skipped} already stored), {summary.failed} failed, "
           f"{summary.errors} lost to unit errors; {summary.wall_s:.1f} s")
@@ -132,11 +133,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         print(f"  {line}", file=sys.stderr)
     if summary.errors:
         print("rerun the same command to retry the units that failed", file=sys.stderr)
-    if summary.complete and not args.no_report:
-        from experiments.report import write_report
-
-        written = write_report(Path(summary.out))
-        print(f"report: {len(written)} files in {Path(summary.out) / 'report'}")
+    if summary.report:
+        print(f"report: {len(summary.report)} files in {Path(summary.out) / 'report'}")
     return 0 if summary.complete and not summary.failed else 1
 
 

@@ -1,10 +1,13 @@
-"""Render a stored run: `render_run_dir` (a ``costal run`` directory) and `render_campaign_run`.
+"""Render a stored run: `render_run_dir`, the one entry for ``costal render``, ``costal run
+--video`` (the ``costal.renderers`` entry point) and a campaign's ``[render]`` request.
 
-This is the glue between costal's stored results and `rover_sim.render`, which knows nothing of
-runs or learners. From a run it builds
+A run directory and a campaign directory are the same kind of store (`costal.store`), so one
+reader serves both. This is the glue between the store and `rover_sim.render`, which knows nothing
+of runs or learners. From a stored run it builds
 
-- the world: the surface's terrain through its `WorldScale`, sampled and compiled as the rover
-  mover does (`rover_sim.terrain.sample_terrain`, `rover_sim.world.build_world`, defaults);
+- the surface, rebuilt from the stored options and checked against the stored content digest;
+- the world: `costal.movers.rover.rover_world` with the store's mover options (the same builder,
+  `TerrainConfig`, `RoverParams` and scale the rover drove with);
 - the field the terrain is coloured by: the surface's true target on the sample grid;
 - the traversal: the stored legs (world frame) and the samples from the records;
 - the side panel's series: distance driven (``cum_path_m``), ``rmse_all``, energy, and a map.
@@ -12,8 +15,8 @@ runs or learners. From a run it builds
 The default side panel (``samples``) shows the observed values at the points sampled so far and
 the RMSE curve: everything comes from the records. Run directories do not store the GP's
 per-step predictions, so the ``mean`` and ``var`` panels (and the still's optional GP-mean sheet)
-refit the learner from the recorded samples at every refit step with the run's fitting preset,
-warm-started as the loop does. That reproduces the loop's model (the refit RMSE is checked
+refit the learner from the recorded samples at every refit step with the store's resolved fit
+configuration (preset and overrides, for a campaign as for a run), warm-started as the loop does. That reproduces the loop's model (the refit RMSE is checked
 against the recorded ``rmse_all``; a gap over 5 % is reported) but costs about what the run's
 fits cost (Townsend, ``fast``: about a minute).
 """
@@ -21,7 +24,6 @@ fits cost (Townsend, ``fast``: about a minute).
 from __future__ import annotations
 
 import math
-import re
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
@@ -112,26 +114,39 @@ class RenderOptions:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class RunView:
-    """One stored run, ready to draw (see module docstring)."""
+    """One stored run, ready to draw (see module docstring).
+
+    Args:
+        surface: the surface it ran on.
+        records: its records, in step order.
+        legs: one `(k, 4)` `(t, x, y, z)` world-frame trajectory per leg.
+        fit: the `models.FitConfig` it was fitted with (None: unknown, no refit panels).
+        mover: the mover's name.
+        world: the rover world to draw (`costal.movers.rover.rover_world`).
+        label: the run id.
+    """
 
     surface: Any
     records: pd.DataFrame
     legs: list[np.ndarray]
-    fit: str | None
+    fit: Any
     mover: str | None
+    world: Any
     label: str
 
 
 def render_run_dir(run_dir: str | Path, *, still: str | Path | None = None, video: str | Path | None = None,
-                   run: str | int | None = None, **options: Any) -> list[Path]:
-    """Render one run of a ``costal run`` directory.
+                   run: str | int | None = None, log: Callable[[str], None] | None = None,
+                   **options: Any) -> list[Path]:
+    """Render one run of a store: a ``costal run`` directory or a campaign directory.
 
     Args:
-        run_dir: the directory ``costal run --out`` wrote.
+        run_dir: the store.
         still: PNG to write, or None.
         video: MP4 to write, or None.
         run: which run: its ``run_id`` (e.g. ``townsend/constrained:2/trial000``) or its index in
-            ``metrics.json``; None takes the first.
+            the store's run order (surface, trial, policy); None takes the first.
+        log: where notes go (default: stderr).
         **options: `RenderOptions` fields.
 
     Returns:
@@ -139,61 +154,62 @@ def render_run_dir(run_dir: str | Path, *, still: str | Path | None = None, vide
 
     Raises:
         InputError: nothing to write, an unknown run or option.
-        DataError: an incomplete run directory.
+        DataError: not a store, the run is not stored intact, or its surface changed.
         RenderFailed: no GL backend or a video encoder failure (the message says what to install).
     """
-    from costal.rundir import read_run_dir
-    from costal.surfaces import get_surface
-
     if still is None and video is None:
         raise InputError("nothing to render: give still='out.png' and/or video='out.mp4' (--still / --video)")
     opts = RenderOptions.from_mapping(options)
-    records, metrics, trajectories, config = read_run_dir(Path(run_dir))
-    run_id = _select_run([m["run_id"] for m in metrics], run)
-    surface = get_surface(config["surface"], **config.get("surface_options", {}))
-    scale = config.get("world_scale")
-    if scale is not None:
-        from rover_sim.scale import WorldScale
-
-        if WorldScale(**scale) != surface.world_scale:
-            raise DataError(f"{run_dir} was run at world scale {scale}, but surface {surface.name!r} now defaults to "
-                            f"{surface.world_scale}; rendering needs the run's terrain")
-    rows = records[records["run_id"] == run_id].sort_values("step").reset_index(drop=True)
-    view = RunView(surface=surface, records=rows, legs=trajectories[run_id], fit=config.get("fit"),
-                   mover=config.get("mover"), label=run_id)
-    return render_view(view, still=still, video=video, options=opts)
+    view = load_view(Path(run_dir), run)
+    return render_view(view, still=still, video=video, options=opts, log=log)
 
 
-def render_campaign_run(*, records: pd.DataFrame, trajectories: pd.DataFrame, surface: Any, out_dir: Path,
-                        video: bool, still: bool, **options: Any) -> list[Path]:
-    """Render a campaign's stored run (the ``[render]`` hook of `experiments.render_hook`).
+def load_view(root: Path, run: str | int | None) -> RunView:
+    """Read run `run` of the store in `root` and rebuild what drawing it needs (module docstring).
 
-    Args:
-        records: the run's tidy records (`costal.records.COLUMNS`).
-        trajectories: its long trajectory table (``leg, t_s, x_m, y_m, z_m``).
-        surface: the surface it ran on.
-        out_dir: folder for ``<surface>_<policy>_trialNNN.png`` / ``.mp4``.
-        video: write the video.
-        still: write the still.
-        **options: `RenderOptions` fields; the panel defaults to ``samples`` (the campaign's fitting
-            preset is not passed, so a refit could not match the run).
+    Raises:
+        InputError: an unknown run.
+        DataError: not a store, the run is not stored intact, or its surface changed.
     """
-    options.setdefault("panel", "samples")
-    opts = RenderOptions.from_mapping(options)
-    rows = records.sort_values("step").reset_index(drop=True)
-    legs = [group[["t_s", "x_m", "y_m", "z_m"]].to_numpy(dtype=float)
-            for _, group in trajectories.sort_values(["leg", "t_s"], kind="stable").groupby("leg", sort=True)]
-    first = rows.iloc[0]
-    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", f"{first['surface']}_{first['policy']}_trial{int(first['trial']):03d}")
-    out_dir = Path(out_dir)
-    view = RunView(surface=surface, records=rows, legs=legs, fit=None, mover=None, label=str(first["run_id"]))
-    return render_view(view, still=out_dir / f"{stem}.png" if still else None,
-                       video=out_dir / f"{stem}.mp4" if video else None, options=opts)
+    from costal.store import RunStore, header_runs
+    from costal.store.runs import trajectory_legs
+    from costal.store.surfaces import surface_digest
+    from costal.surfaces import get_surface
+
+    store = RunStore(root)
+    header = store.read_header()
+    config = header["config"]
+    keys = {key.run_id: key for key in header_runs(config)}
+    key = keys[_select_run(list(keys), run)]
+    state = store.check(key, header["fingerprint"])
+    if not state.finished or state.sidecar is None:
+        raise DataError(f"run {key.run_id} is not stored intact in {root} ({state.status}{': ' + state.reason if state.reason else ''}); "
+                        f"rerun the command that wrote {root}")
+    spec = next(s for s in config["surfaces"] if s["name"] == key.surface)
+    surface = get_surface(spec["name"], **spec.get("options", {}))
+    recorded = header["surfaces"].get(key.surface, {}).get("digest")
+    if recorded is not None and surface_digest(surface) != recorded:
+        raise DataError(f"surface {key.surface!r} built here differs from the one {root} was run on (other data files "
+                        "or package version); rendering needs the run's terrain")
+    mover = config.get("mover", {})
+    rows = store.read_records(key, state.sidecar).sort_values("step").reset_index(drop=True)
+    return RunView(surface=surface, records=rows, legs=trajectory_legs(store.read_trajectories(key, state.sidecar)),
+                   fit=_fit_config(config), mover=mover.get("name"), world=_world(surface, mover), label=key.run_id)
+
+
+def _fit_config(config: dict[str, Any]) -> Any:
+    """The store's resolved `models.FitConfig`, or None when this version cannot rebuild it."""
+    from models import FitConfig
+
+    try:
+        return FitConfig(**config["fit"]["resolved"])
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 def render_view(view: RunView, *, still: str | Path | None, video: str | Path | None,
                 options: RenderOptions, log: Callable[[str], None] | None = None) -> list[Path]:
-    """Render `view` (module docstring); the shared body of both entry points."""
+    """Render `view` (module docstring)."""
     from rover_sim.render import RenderError, RenderInputError
 
     log = log or (lambda line: print(line, file=sys.stderr))
@@ -213,7 +229,7 @@ def _render(view: RunView, still: str | Path | None, video: str | Path | None, o
 
     surface, rows = view.surface, view.records
     h = surface.world_scale.horizontal_m
-    world = _world(surface)
+    world = view.world
     traversal, completed_rows = _traversal(view, world)
     field = FieldMap.from_points(surface.points * h, surface.truth, label="target")
     needs_fit = (video is not None and opts.panel in ("mean", "var")) or (still is not None and opts.gp_mean)
@@ -259,15 +275,11 @@ def _select_run(run_ids: list[str], run: str | int | None) -> str:
     return run
 
 
-def _world(surface: Any) -> Any:
-    """The rover world of `surface` with the rover mover's defaults (costal.movers.rover)."""
-    from rover_sim.terrain import sample_terrain
-    from rover_sim.world import build_world
+def _world(surface: Any, mover: dict[str, Any]) -> Any:
+    """The rover world the run's mover drove in (the kinematic mover's runs: the rover defaults)."""
+    from costal.movers.rover import rover_world
 
-    try:
-        return build_world(sample_terrain(surface.elevation_at, surface.bounds, surface.world_scale))
-    except ValueError as exc:
-        raise InputError(f"cannot build the rover world of {surface.name!r}: {exc}") from exc
+    return rover_world(surface, mover.get("options") if mover.get("name") == "rover" else None)
 
 
 def _traversal(view: RunView, world: Any) -> tuple[Any, np.ndarray]:
@@ -298,13 +310,13 @@ def _traversal(view: RunView, world: Any) -> tuple[Any, np.ndarray]:
 
 def _refit(view: RunView, log: Callable[[str], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Refit the GP at every refit row: `(means (R, N), vars (R, N), row index (R,))`."""
-    from models import PRESETS, GPLearner
+    from models import GPLearner
 
-    if view.fit is None or view.fit not in PRESETS:
-        raise InputError(f"run {view.label}: its fitting preset is unknown ({view.fit!r}); use panel='samples' and "
-                         "no GP-mean sheet, or render from the `costal run` directory")
+    if view.fit is None:
+        raise InputError(f"run {view.label}: its fit configuration cannot be rebuilt by this version; use "
+                         "panel='samples' and no GP-mean sheet")
     surface, rows = view.surface, view.records
-    learner, config = GPLearner(PRESETS[view.fit]), PRESETS[view.fit]
+    learner, config = GPLearner(view.fit), view.fit
     fit_rows = np.flatnonzero(np.isfinite(rows["rmse_all"].to_numpy(dtype=float)))
     if fit_rows.size == 0:
         raise DataError(f"run {view.label} has no model fit to show; use panel='samples'")

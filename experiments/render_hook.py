@@ -1,33 +1,29 @@
-"""The ``[render]`` hook: one traversal video and one still of a stored run, after a campaign.
+"""The ``[render]`` request: one traversal video and one still of a stored run, after a campaign.
 
-Rendering belongs to `rover_sim` (off-screen MuJoCo renderer) and ``costal render``. This hook
-only chooses the run and hands it over. It expects, once rendering lands::
+It calls the same renderer as ``costal render`` (`experiments.render.render_run_dir`) on the
+campaign directory, so the render uses the campaign's surface options, fit configuration and
+rover world. Rendering never changes results: the request is not part of the fingerprint, it
+runs after the runs and the report are stored, and its failure (no GL backend, no encoder) is
+one logged line, never an error of the campaign.
 
-    rover_sim.render.render_campaign_run(
-        *, records: pandas.DataFrame,          # the run's tidy records (costal.records.COLUMNS)
-        trajectories: pandas.DataFrame,        # leg, t_s, x_m, y_m, z_m (experiments.store)
-        surface: costal.surfaces.Surface,      # rebuilt from the campaign's surface options
-        out_dir: pathlib.Path,                 # <campaign>/render/
-        video: bool, still: bool,
-    ) -> list[pathlib.Path]
-
-Until that function exists the request is skipped with a logged note and recorded in
-``render/request.json``, so a later ``costal render`` can pick it up. Rendering never changes
-results, so the request is not part of the campaign's fingerprint.
+``render/request.json`` records the request, the rendered run's sidecar checksum, and the
+outcome (``done`` with its files, or ``failed`` with the error). A rerun of the campaign renders
+again only when the request or the run changed: a finished render is not redone, and a failed
+one is not retried in a loop (``costal render DIR --run RUN_ID ...`` retries it by hand).
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
-from costal.rundir import write_json
+from costal.store import RENDER, RunKey, RunStore, slug
+from costal.store.files import read_json, write_json
+from costal.store.store import write_index
 from experiments.config import CampaignConfig
-from experiments.store import RENDER, CampaignStore
-from experiments.units import RunKey
 
-RENDERER = "rover_sim.render:render_campaign_run"
+REQUEST = "request.json"
 
 
 def render_request(config: CampaignConfig) -> dict[str, Any] | None:
@@ -41,35 +37,47 @@ def render_request(config: CampaignConfig) -> dict[str, Any] | None:
             "mover": config.mover.name}
 
 
-def _renderer() -> Callable[..., Any] | None:
-    module, _, attr = RENDERER.partition(":")
-    try:
-        return getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError):
-        return None
-
-
-def run_render_hook(config: CampaignConfig, store: CampaignStore, log: Callable[[str], None]) -> list[str]:
-    """Render the requested run if a renderer is installed; returns the files written."""
+def run_render_hook(config: CampaignConfig, store: RunStore, log: Callable[[str], None]) -> list[str]:
+    """Render the requested run unless already done or already failed; returns the files written."""
     request = render_request(config)
     if request is None:
         return []
     out_dir = store.root / RENDER
-    write_json(out_dir / "request.json", request)
-    render = _renderer()
-    if render is None:
-        log(f"[render] skipped: no renderer ({RENDERER}) is installed yet; the request is saved in "
-            f"{out_dir / 'request.json'}")
-        return []
     key = RunKey(surface=request["surface"], policy=request["policy"], trial=request["trial"])
     state = store.check(key, store.read_header()["fingerprint"])
     if state.sidecar is None or not state.finished:
         log(f"[render] skipped: run {key.run_id} is not stored ({state.status})")
         return []
-    from costal.surfaces import get_surface
+    stem = f"{slug(key.surface)}_{slug(key.policy)}_trial{key.trial:03d}"
+    files = {"still": out_dir / f"{stem}.png" if request["still"] else None,
+             "video": out_dir / f"{stem}.mp4" if request["video"] else None}
+    record = {**request, "run_id": key.run_id, "run_sha256": state.sidecar["sha256"]}
+    previous = _previous(out_dir / REQUEST)
+    if previous is not None and {k: previous.get(k) for k in record} == record:
+        if previous.get("status") == "done" and all(p is None or p.is_file() for p in files.values()):
+            return []
+        if previous.get("status") == "failed":
+            log(f"[render] not retried: it failed before ({previous.get('error')}); retry with "
+                f"`costal render {store.root} --run {key.run_id} --still PNG --video MP4`")
+            return []
+    from experiments.render import render_run_dir
 
-    spec = config.surface(key.surface)
-    written = render(records=store.read_records(key, state.sidecar), trajectories=store.read_trajectories(key, state.sidecar),
-                     surface=get_surface(spec.name, **spec.options), out_dir=out_dir,
-                     video=request["video"], still=request["still"])
+    try:
+        written = render_run_dir(store.root, still=files["still"], video=files["video"], run=key.run_id, log=log)
+    except Exception as exc:  # why broad: a render must never block the results or the report
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        write_json(out_dir / REQUEST, {**record, "status": "failed", "error": message})
+        write_index(out_dir, [out_dir / REQUEST])
+        log(f"[render] failed, results and report are unaffected: {message}")
+        return []
+    write_json(out_dir / REQUEST, {**record, "status": "done", "files": [p.name for p in written]})
+    write_index(out_dir, [*written, out_dir / REQUEST])
     return [str(p) for p in written]
+
+
+def _previous(path: Path) -> dict[str, Any] | None:
+    try:
+        content = read_json(path)
+    except (FileNotFoundError, ValueError, OSError):
+        return None
+    return content if isinstance(content, dict) else None

@@ -14,21 +14,66 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from costal.errors import DataError, InputError
-from costal.rundir import atomic_write
+from costal.errors import DataError, InputError, StorageError
+from costal.store import REPORT, RunStore
+from costal.store.files import temporaries, write_bytes
+from costal.store.lock import StoreLock
+from costal.store.store import write_index
 from experiments.figures import path_policies, write_figures
 from experiments.results import CampaignResults, load_results
-from experiments.store import REPORT
 from experiments.tables import table_metrics, write_tables
 
 
-def write_report(root: Path, *, out: Path | None = None, paths_surface: str | None = None, paths_trial: int = 0) -> list[Path]:
-    """Write the report of the campaign stored in `root`; returns the files written.
+def write_report(root: Path, *, out: Path | None = None, paths_surface: str | None = None, paths_trial: int = 0,
+                 locked: bool = False) -> list[Path]:
+    """Write the report of the store in `root` (a campaign or a ``costal run`` directory).
+
+    Writing into ``root/report`` takes the store's lock (a campaign writing `root` makes this
+    refuse, rather than read runs mid-write); writing elsewhere takes it shared. Temporary files
+    a killed report left in the report folder are removed first.
+
+    Args:
+        root: the store.
+        out: the report folder (default ``root/report``).
+        paths_surface: surface of the paths figure (default: the first).
+        paths_trial: trial of the paths figure.
+        locked: the caller already holds `root`'s lock (a campaign writing its own report).
+
+    Returns:
+        The files written.
 
     Raises:
-        DataError: not a campaign directory, nothing stored yet, or a corrupt result file.
-        InputError: `paths_surface` / `paths_trial` not in the campaign.
+        DataError: not a store, nothing stored yet, a corrupt result file or grid.
+        InputError: `paths_surface` / `paths_trial` not in the campaign, `out` is a file.
+        StoreBusy: a campaign is writing `root`.
+        StorageError: the report folder cannot be written (read-only, full disk).
     """
+    root = Path(root)
+    if not (root / "campaign.json").is_file():
+        RunStore(root).read_header()  # the one-line "not a costal store" message
+    folder = Path(out) if out is not None else root / REPORT
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"--out {folder} exists and is not a directory; choose a directory for the report")
+    lock = _report_lock(root, folder, locked)
+    try:
+        return _write(root, folder, paths_surface, paths_trial)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _report_lock(root: Path, folder: Path, locked: bool) -> StoreLock | None:
+    if locked:
+        return None
+    inside = folder.resolve().is_relative_to(root.resolve())
+    try:
+        return StoreLock(root, shared=not inside, what="report").acquire()
+    except StorageError as exc:
+        raise StorageError(f"{root} cannot be written ({' '.join(str(exc).split())}); write the report elsewhere "
+                           "with --out DIR") from None
+
+
+def _write(root: Path, folder: Path, paths_surface: str | None, paths_trial: int) -> list[Path]:
     results = load_results(root)
     if results.metrics.empty:
         raise DataError(f"{root} holds no stored runs yet; run `costal campaign ... --out {root}` first")
@@ -37,36 +82,41 @@ def write_report(root: Path, *, out: Path | None = None, paths_surface: str | No
     trials = int(results.config["trials"])
     if not 0 <= paths_trial < trials:
         raise InputError(f"--paths-trial must be in 0..{trials - 1}, got {paths_trial}")
-    out = Path(out) if out is not None else results.root / REPORT
-    out.mkdir(parents=True, exist_ok=True)
-    runs_csv = out / "runs.csv"
-    text = results.metrics.to_csv(index=False, float_format="%.10g")
-    atomic_write(runs_csv, lambda h: h.write(text.encode("utf-8")))
-    written = [runs_csv, *write_tables(results, out)]
-    written += write_figures(results, out, paths_surface=paths_surface, paths_trial=paths_trial)
-    readme = out / "README.md"
-    index = _index(results, written, paths_surface or results.surfaces[0], paths_trial)
-    atomic_write(readme, lambda h: h.write(index.encode("utf-8")))
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        from costal.store.files import storage_error
+
+        raise storage_error(exc, folder, "creating") from None
+    for stale in temporaries([folder]):
+        stale.unlink(missing_ok=True)
+    runs_csv = folder / "runs.csv"
+    write_bytes(runs_csv, results.metrics.to_csv(index=False, float_format="%.10g").encode("utf-8"))
+    written = [runs_csv, *write_tables(results, folder)]
+    written += write_figures(results, folder, paths_surface=paths_surface, paths_trial=paths_trial)
+    readme = folder / "README.md"
+    write_bytes(readme, _index(results, written, paths_surface or results.surfaces[0], paths_trial).encode("utf-8"))
+    write_index(folder, [*written, readme])
     return [*written, readme]
 
 
 def _timing(results: CampaignResults) -> list[str]:
     """Compute spent, from the manifest: per-unit worker time and per-session wall time."""
-    from experiments.store import CampaignStore
-
-    manifest = CampaignStore(results.root).read_manifest() or {}
-    units = [u for u in manifest.get("units", {}).values() if u.get("wall_s") is not None]
+    manifest = RunStore(results.root).read_manifest()
+    if manifest is None:
+        return ["- no timings recorded (the manifest is missing or was modified; the next campaign run rebuilds it)"]
+    units = [u for u in manifest.units.values() if u.wall_s is not None]
     lines = []
     if units:
-        total = sum(float(u["wall_s"]) for u in units)
-        cpu = sum(float(u.get("cpu_s") or 0.0) for u in units)
-        runs = max(1, sum(len(u.get("runs", [])) for u in units))
+        total = sum(float(u.wall_s or 0.0) for u in units)
+        cpu = sum(float(u.cpu_s or 0.0) for u in units)
+        runs = max(1, sum(len(u.runs) for u in units))
         lines.append(f"- {len(units)} unit(s) timed: {total:.0f} s of worker wall time ({total / runs:.2f} s per run), "
                      f"{cpu:.0f} s of worker CPU time")
-    for session in manifest.get("sessions", []):
-        if "wall_s" in session:
-            lines.append(f"- session {session['started']} on {session.get('host')}: {session['wall_s']:.0f} s wall, "
-                         f"{session.get('executor')}")
+    for session in manifest.sessions:
+        if session.wall_s is not None:
+            lines.append(f"- session {session.started} on {session.host}: {session.wall_s:.0f} s wall, "
+                         f"{session.executor}")
     return lines or ["- no timings recorded"]
 
 

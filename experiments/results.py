@@ -1,7 +1,9 @@
-"""Reading a campaign's stored results: the input of every table and figure.
+"""Reading a store's results (a campaign or a ``costal run`` directory): the input of every
+table and figure.
 
 `load_results(dir)` returns the per-run metrics table and the concatenated per-step records of
-every stored run, each file checked against its recorded sha256. Runs not stored yet (a
+every stored run. The header is checked against its own checksum; each sidecar against its own
+checksum (metrics included) and each file against its recorded sha256. Runs not stored yet (a
 campaign still going, or a unit that failed) are listed in `CampaignResults.missing`; a
 corrupt file is an error, since a report must not silently leave a run out.
 """
@@ -17,8 +19,7 @@ import pandas as pd
 
 from costal.errors import DataError
 from costal.metrics import RunMetrics
-from experiments.store import CampaignStore
-from experiments.units import RunKey
+from costal.store import RunKey, RunStore, header_runs
 
 METRIC_FIELDS = tuple(RunMetrics.__dataclass_fields__)
 
@@ -68,14 +69,12 @@ class CampaignResults:
 
     def grid(self, surface: str) -> pd.DataFrame:
         """The stored grid of `surface` (x1, x2, truth, elevation)."""
-        return CampaignStore(self.root).read_grid(surface)
+        return RunStore(self.root).read_grid(surface)
 
 
 def campaign_runs(config: dict[str, Any]) -> list[RunKey]:
     """Every run of a resolved configuration, surface-major, then trial, then policy."""
-    return [RunKey(surface=s, policy=p, trial=t)
-            for s in (spec["name"] for spec in config["surfaces"]) for t in range(int(config["trials"]))
-            for p in config["policies"]]
+    return header_runs(config)
 
 
 def load_results(root: str | Path) -> CampaignResults:
@@ -85,7 +84,7 @@ def load_results(root: str | Path) -> CampaignResults:
         DataError: `root` is not a campaign directory, or a stored file is corrupt (rerun
             ``costal campaign`` on it to repair).
     """
-    store = CampaignStore(Path(root))
+    store = RunStore(Path(root))
     header = store.read_header()
     rows: list[dict[str, Any]] = []
     frames: list[pd.DataFrame] = []

@@ -21,26 +21,13 @@ from typing import TYPE_CHECKING
 
 from costal.errors import DataError
 from costal.records import RunResult
+from costal.store.runs import RunKey
 from experiments.config import CampaignConfig, slug
 
 if TYPE_CHECKING:
     from costal.loop import RunSpec
 
 _THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
-
-
-@dataclass(frozen=True, kw_only=True)
-class RunKey:
-    """The identity of one run (a replication) within a campaign."""
-
-    surface: str
-    policy: str
-    trial: int
-
-    @property
-    def run_id(self) -> str:
-        """``surface/policy/trialNNN``, as in `costal.loop.RunSpec.run_id`."""
-        return f"{self.surface}/{self.policy}/trial{self.trial:03d}"
 
 
 @dataclass(frozen=True, kw_only=True)

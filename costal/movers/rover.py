@@ -55,6 +55,8 @@ from rover_sim.world import PhysicsConfig, RoverWorld, build_world
 T = TypeVar("T")
 _WORLDS: weakref.WeakKeyDictionary[Surface, dict[tuple, RoverWorld]] = weakref.WeakKeyDictionary()
 _DEFAULT_START_TOLERANCE_M = 0.5  # metres; twice the arrival tolerance, far below a grid step
+_WORLD_OPTIONS = ("params", "terrain", "physics", "world_scale")
+_DRIVE_OPTIONS = ("controller", "limits", "workers", "start_tolerance_m")
 
 
 class RoverMover:
@@ -175,16 +177,7 @@ class RoverMover:
         self.close()
 
     def _world(self) -> RoverWorld:
-        key = (self.scale, self.terrain_config, self.params, self.physics)
-        worlds = _WORLDS.setdefault(self.surface, {})
-        if key not in worlds:
-            try:
-                surface = self.surface
-                terrain = sample_terrain(surface.elevation_at, surface.bounds, self.scale, self.terrain_config)
-                worlds[key] = build_world(terrain, self.params, self.physics)
-            except ValueError as exc:
-                raise InputError(f"rover on {self.surface.name!r}: {exc}") from exc
-        return worlds[key]
+        return _compiled_world(self.surface, self.scale, self.terrain_config, self.params, self.physics)
 
     def _ensure_pool(self) -> LegPool:
         if self._pool is None:
@@ -246,6 +239,47 @@ class RoverMover:
         )
 
 
+def rover_world(surface: Surface, options: Mapping[str, Any] | None = None) -> RoverWorld:
+    """The compiled MuJoCo world of `surface` under the rover mover's `options`: the one world
+    builder, used by `RoverMover` and by renders of stored runs (so a render shows the terrain the
+    rover drove, with the campaign's `TerrainConfig`, `RoverParams` and scale).
+
+    Args:
+        surface: the surface.
+        options: `RoverMover` keyword options (``params``, ``terrain``, ``physics``, ``world_scale``
+            shape the world; ``controller``, ``limits``, ``workers``, ``start_tolerance_m`` do not
+            and are ignored here). None: the defaults.
+
+    Raises:
+        InputError: an unknown option or an invalid configuration.
+    """
+    options = dict(options or {})
+    unknown = sorted(set(options) - set(_WORLD_OPTIONS) - set(_DRIVE_OPTIONS))
+    if unknown:
+        raise InputError(f"unknown rover mover option(s) {unknown}; known: {', '.join(_WORLD_OPTIONS + _DRIVE_OPTIONS)}")
+    return _compiled_world(
+        surface,
+        _coerce("world_scale", WorldScale, options.get("world_scale")) or surface.world_scale,
+        _coerce("terrain", TerrainConfig, options.get("terrain")) or TerrainConfig(),
+        _coerce("params", RoverParams, options.get("params")) or RoverParams(),
+        _coerce("physics", PhysicsConfig, options.get("physics")) or PhysicsConfig(),
+    )
+
+
+def _compiled_world(surface: Surface, scale: WorldScale, terrain_config: TerrainConfig, params: RoverParams,
+                    physics: PhysicsConfig) -> RoverWorld:
+    """Sample the terrain and compile the world, once per surface and configuration (cached)."""
+    key = (scale, terrain_config, params, physics)
+    worlds = _WORLDS.setdefault(surface, {})
+    if key not in worlds:
+        try:
+            terrain = sample_terrain(surface.elevation_at, surface.bounds, scale, terrain_config)
+            worlds[key] = build_world(terrain, params, physics)
+        except ValueError as exc:
+            raise InputError(f"rover on {surface.name!r}: {exc}") from exc
+    return worlds[key]
+
+
 def _coerce(option: str, kind: type[T], value: T | Mapping[str, Any] | None) -> T | None:
     """`value` as a `kind` instance: passed through, built from a mapping, or None."""
     if value is None or isinstance(value, kind):
@@ -280,4 +314,4 @@ def _point(label: str, xy: np.ndarray) -> np.ndarray:
     return point
 
 
-__all__ = ["RoverMover"]
+__all__ = ["RoverMover", "rover_world"]

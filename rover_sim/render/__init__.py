@@ -11,7 +11,7 @@ Modules, one concept each: `backend` (GL context), `renderer` (context-managed o
 renderer), `field` (gridded fields), `colormap`, `scene` (render model: coloured terrain, sun,
 cameras), `overlay` (geoms added to a scene), `pose` (rover poses from trajectories), `timeline`
 (traversal and frame schedule), `painter` (a traversal at a moment), `panel` (side panel),
-`still`, `video`, `campaign` (the campaign hook's entry). Names below load on first access
+`still`, `video`. Names below load on first access
 (PEP 562); importing the package imports neither MuJoCo nor matplotlib.
 """
 
@@ -51,7 +51,6 @@ _LAZY = {
     "write_png": "rover_sim.render.still",
     "render_video": "rover_sim.render.video",
     "VideoReport": "rover_sim.render.video",
-    "render_campaign_run": "rover_sim.render.campaign",
 }
 
 __all__ = list(_LAZY)

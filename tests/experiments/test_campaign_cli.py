@@ -43,7 +43,7 @@ def test_fit_override_replaces_the_preset_and_its_overrides(tmp_path: Path, caps
     (["campaign", "--out", "x"], "exactly one of CONFIG.toml or --preset"),
     (["campaign", "--preset", "paper", "--out", "x", "--policies", "warp:9"], "unknown policy 'warp'"),
     (["campaign", "--preset", "paper", "--out", "x", "--workers", "-1"], "--workers must be >= 0"),
-    (["report", "does-not-exist"], "is not a campaign directory"),
+    (["report", "does-not-exist"], "is not a costal store"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]):
     assert main(argv) == 2

@@ -13,7 +13,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-import experiments.store
+import costal.store.runs
 from tests.experiments.campaign_helpers import TINY_TOML, assert_same_results, copy_store, run, tiny
 
 REPO = Path(__file__).resolve().parents[2]
@@ -60,14 +60,14 @@ def test_sigkill_mid_campaign_then_resume_is_identical(tmp_path: Path):
 
 def test_a_crash_between_a_runs_files_loses_only_that_unit(reference: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
     out = tmp_path / "c"
-    real = experiments.store.write_json
+    real = costal.store.runs.write_json
 
     def crash_on_second_units_sidecar(path, payload):
         if Path(path).name == "trial001.json":  # its records and trajectories are already renamed in
             raise KeyboardInterrupt
         real(path, payload)
 
-    monkeypatch.setattr(experiments.store, "write_json", crash_on_second_units_sidecar)
+    monkeypatch.setattr(costal.store.runs, "write_json", crash_on_second_units_sidecar)
     with pytest.raises(KeyboardInterrupt):
         run(tiny(), out)
     monkeypatch.undo()

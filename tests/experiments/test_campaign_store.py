@@ -97,7 +97,7 @@ def test_a_different_campaign_is_refused_unless_forced(reference: Path, tmp_path
 
 def test_a_directory_that_is_not_a_campaign_is_refused(tmp_path: Path):
     (tmp_path / "notes.txt").write_text("mine")
-    with pytest.raises(InputError, match="not a campaign directory"):
+    with pytest.raises(InputError, match="holds no costal store"):
         run(tiny(), tmp_path)
 
 

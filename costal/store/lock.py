@@ -1,0 +1,104 @@
+"""One writer per store directory: an advisory `fcntl.flock` on ``DIR/.costal.lock``.
+
+The kernel releases a `flock` when the process that holds it dies, however it dies (SIGKILL
+included), so a killed campaign can never leave its directory locked. The lock file stays
+(it holds the last owner's pid for the message); only the lock on it matters.
+
+Writers take the lock exclusively. A reader that must not see a store mid-write (``costal
+report``) takes it shared: it waits for nobody and is refused while a writer holds it.
+"""
+
+from __future__ import annotations
+
+import errno
+import fcntl
+import os
+from pathlib import Path
+from types import TracebackType
+
+from costal.errors import StoreBusy
+from costal.store.files import storage_error
+
+LOCK_NAME = ".costal.lock"
+
+
+class StoreLock:
+    """The lock of store `root` (a context manager; see module docstring).
+
+    Args:
+        root: the store directory (must exist for an exclusive lock).
+        shared: take a reader's shared lock instead of a writer's exclusive one.
+        what: names the holder's job in the message to a second process (e.g. ``"campaign"``).
+    """
+
+    def __init__(self, root: Path, *, shared: bool = False, what: str = "costal") -> None:
+        self.path = Path(root) / LOCK_NAME
+        self.shared = shared
+        self.what = what
+        self._fd: int | None = None
+
+    def acquire(self) -> "StoreLock":
+        """Take the lock without waiting.
+
+        Raises:
+            StoreBusy: another process holds it (the message names its pid).
+            StorageError: the lock file cannot be created (read-only, full disk).
+        """
+        fd = self._open()
+        if fd is None:  # a read-only directory without a lock file: no writer can hold one there
+            return self
+        try:
+            fcntl.flock(fd, (fcntl.LOCK_SH if self.shared else fcntl.LOCK_EX) | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = _holder(fd)
+            os.close(fd)
+            raise StoreBusy(f"{self.path.parent} is in use by another costal process{holder}; wait for it to finish "
+                            "(or stop it), or choose another directory") from None
+        self._fd = fd
+        if not self.shared:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()} {self.what}\n".encode())
+        return self
+
+    def release(self) -> None:
+        if self._fd is not None:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def __enter__(self) -> "StoreLock":
+        return self.acquire()
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        self.release()
+
+    def _open(self) -> int | None:
+        try:
+            return os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as exc:
+            if self.shared and exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+                try:
+                    return os.open(self.path, os.O_RDONLY)
+                except FileNotFoundError:
+                    return None
+                except OSError:
+                    return None
+            raise storage_error(exc, self.path, "locking") from None
+
+
+def _holder(fd: int) -> str:
+    try:
+        text = os.pread(fd, 200, 0).decode("utf-8", "replace").split()
+    except OSError:
+        return ""
+    if not text or not text[0].isdigit():
+        return ""
+    try:
+        os.kill(int(text[0]), 0)  # the recorded writer may be dead and a reader hold the lock now
+    except (OSError, ValueError, OverflowError):
+        return ""
+    return f" (pid {text[0]}, {' '.join(text[1:]) or 'costal'})"

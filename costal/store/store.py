@@ -1,0 +1,399 @@
+"""A store directory: what ``costal run`` and ``costal campaign`` write, and every reader reads.
+
+Layout (a ``costal run`` directory is a store of one unit; a campaign one of many)::
+
+    campaign.json                 header: kind, resolved config, fingerprint, surfaces, grids'
+                                  sha256, units, versions, and its own checksum
+    manifest.json                 index of runs, units and sessions (`costal.store.manifest`)
+    surfaces/<surface>.parquet    the grid (x1, x2, truth, elevation), checked against the header
+    runs/<surface>/<policy>/...   one run's files (`costal.store.runs`)
+    report/, render/              written by reports and renders, each with an index of its files
+    .costal.lock                  the writers' lock (`costal.store.lock`)
+
+Ownership: costal deletes only what it wrote. ``--force`` (and ``costal run`` over an earlier
+run directory) removes the files the store itself records (header, manifest, the grids the header
+names, the runs its units name, report and render files their indexes name, temporaries with
+costal's names) and the folders those leave empty; it refuses a directory it cannot recognise
+as a costal store. A writer holds the lock from opening to closing the store.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from costal.errors import DataError, InputError, StorageError
+from costal.records import RunResult
+from costal.store.files import (TEMP_OVERHEAD, canonical_sha256, is_temporary, read_bytes, read_json, sha256,
+                                storage_error, temporaries, write_bytes, write_json)
+from costal.store.lock import LOCK_NAME, StoreLock
+from costal.store.manifest import Manifest
+from costal.store.runs import (FORMAT, OLD_FORMATS, RunKey, RunState, check_run, read_records,
+                               read_trajectories, slug, write_run)
+
+HEADER = "campaign.json"
+MANIFEST = "manifest.json"
+RUNS = "runs"
+GRIDS = "surfaces"
+REPORT = "report"
+RENDER = "render"
+INDEX = ".costal-files.json"
+"""The index a report or render folder keeps of the files costal wrote there."""
+KINDS = ("campaign", "run")
+_NAME_MAX = 255  # bytes per path component where the file system does not say (ext4, xfs, tmpfs)
+_PATH_MAX = 4096
+
+
+def header_runs(config: dict[str, Any]) -> list[RunKey]:
+    """Every run of a resolved configuration, surface-major, then trial, then policy."""
+    return [RunKey(surface=s, policy=p, trial=t)
+            for s in (spec["name"] for spec in config["surfaces"]) for t in range(int(config["trials"]))
+            for p in config["policies"]]
+
+
+def seal(header: dict[str, Any]) -> dict[str, Any]:
+    """`header` with its own checksum (``sha256`` over every other field)."""
+    body = {k: v for k, v in header.items() if k != "sha256"}
+    return {**body, "sha256": canonical_sha256(body)}
+
+
+class RunStore:
+    """The files of one store directory (see module docstring)."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self.lock: StoreLock | None = None
+
+    # -- opening for writing -----------------------------------------------------------------
+
+    @classmethod
+    def open(cls, root: str | Path, *, header: dict[str, Any], force: bool = False, what: str = "campaign",
+             differences: Callable[[dict[str, Any]], str] | None = None) -> "RunStore":
+        """Open `root` to write the store `header` describes, holding its lock until `close`.
+
+        A new or empty directory gets `header`; one holding the same store (same fingerprint)
+        is resumed; another store is refused unless `force`, which removes costal's files of
+        it (only those) and starts over. A directory costal did not write is always refused.
+
+        Args:
+            root: the directory.
+            header: the header to write (sealed here).
+            force: discard the store `root` holds.
+            what: the job, for the lock's message to a second writer.
+            differences: turns the existing header into a line saying how it differs.
+
+        Raises:
+            InputError: `root` holds another store (without `force`) or files costal did not write.
+            StoreBusy: another process is writing `root`.
+            StorageError: `root` cannot be created or written.
+        """
+        store = cls(root)
+        header = seal(header)
+        if store.holds_foreign_files():
+            raise InputError(
+                f"{store.root} is not empty and holds no costal store ({HEADER} is missing); costal never deletes "
+                "files it did not write, so choose a new or empty --out directory"
+            )
+        try:
+            store.root.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise storage_error(exc, store.root, "creating") from None
+        store.lock = StoreLock(store.root, what=what).acquire()
+        try:
+            store._start(header, force=force, differences=differences)
+        except BaseException:
+            store.close()
+            raise
+        return store
+
+    def _start(self, header: dict[str, Any], *, force: bool, differences: Callable[[dict[str, Any]], str] | None) -> None:
+        path = self.root / HEADER
+        new: dict[str, Any] | None = header
+        if force and (path.exists() or self._recognised()):
+            self.clear_owned()
+        elif path.exists():
+            existing = self.read_header()
+            if existing["fingerprint"] != header["fingerprint"]:
+                detail = differences(existing) if differences else "its configuration differs"
+                raise InputError(f"{self.root} holds a different {existing.get('kind', 'campaign')} ({detail}); use "
+                                 "--force to discard it and start over, or choose another --out")
+            if existing.get("grids") == header.get("grids"):
+                new = None  # resumed as stored: the header is not rewritten
+        if new is not None:
+            write_json(path, new)
+        self.remove_temporaries()
+
+    def close(self) -> None:
+        """Release the lock (the store's files stay)."""
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
+
+    def __enter__(self) -> "RunStore":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def reading(self) -> StoreLock:
+        """A shared lock for a reader that must not see the store mid-write (``with store.reading():``)."""
+        return StoreLock(self.root, shared=True, what="report")
+
+    # -- the header --------------------------------------------------------------------------
+
+    def read_header(self) -> dict[str, Any]:
+        """``campaign.json``, checked against its own checksum and shape.
+
+        Raises:
+            DataError: missing, unreadable, edited or of the wrong shape (`--force` is the way out).
+        """
+        path = self.root / HEADER
+        try:
+            header = read_json(path)
+        except FileNotFoundError:
+            raise DataError(f"{self.root} is not a costal store: {HEADER} is missing; create one with "
+                            f"`costal campaign --preset quick --out {self.root}` or `costal run --out {self.root}`") from None
+        except ValueError as exc:
+            raise DataError(f"{path} is unreadable ({exc}); rerun the campaign with --force to start over") from None
+        if not isinstance(header, dict) or header.get("format") not in (FORMAT, *OLD_FORMATS):
+            raise DataError(f"{path} is not a {FORMAT} store header; rerun the campaign with --force to start over")
+        if header["format"] != FORMAT:
+            raise DataError(f"{path} was written by an older costal ({header['format']}); rerun the campaign with "
+                            "--force to start over")
+        if header.get("sha256") != canonical_sha256({k: v for k, v in header.items() if k != "sha256"}):
+            raise DataError(f"{path} does not match its checksum (edited by hand?); restore it, or rerun the "
+                            "campaign with --force to start over")
+        problem = _header_problem(header)
+        if problem:
+            raise DataError(f"{path} is malformed ({problem}); rerun the campaign with --force to start over")
+        return header
+
+    # -- runs ------------------------------------------------------------------------------
+
+    def paths(self, key: RunKey) -> tuple[Path, Path, Path]:
+        """`(records, trajectories, sidecar)` paths of run `key`."""
+        records, trajectories, sidecar = key.relative_paths()
+        return self.root / records, self.root / trajectories, self.root / sidecar
+
+    def write_run(self, key: RunKey, result: RunResult, *, unit: str, fingerprint: str,
+                  timing: dict[str, Any]) -> dict[str, Any]:
+        """Write run `key` (`costal.store.runs.write_run`); returns its sidecar."""
+        return write_run(self.root, key, result, unit=unit, fingerprint=fingerprint, timing=timing)
+
+    def check(self, key: RunKey, fingerprint: str) -> RunState:
+        return check_run(self.root, key, fingerprint)
+
+    def read_records(self, key: RunKey, sidecar: dict[str, Any]) -> pd.DataFrame:
+        return read_records(self.root, key, sidecar)
+
+    def read_trajectories(self, key: RunKey, sidecar: dict[str, Any]) -> pd.DataFrame:
+        return read_trajectories(self.root, key, sidecar)
+
+    # -- grids and manifest -------------------------------------------------------------------
+
+    def grid_path(self, surface: str) -> Path:
+        return self.root / GRIDS / f"{slug(surface)}.parquet"
+
+    def write_grid(self, surface: str, data: bytes) -> None:
+        """Store the grid's Parquet bytes, unless the file already holds exactly them."""
+        path = self.grid_path(surface)
+        try:
+            if sha256(read_bytes(path)) == sha256(data):
+                return
+        except FileNotFoundError:
+            pass
+        write_bytes(path, data)
+
+    def read_grid(self, surface: str) -> pd.DataFrame:
+        """The stored grid of `surface`, checked against the header's sha256.
+
+        Raises:
+            DataError: missing, truncated or changed (rerun the campaign to restore it).
+        """
+        from costal.store.runs import _decode
+
+        path = self.grid_path(surface)
+        expected = self.read_header().get("grids", {}).get(surface)
+        try:
+            data = read_bytes(path)
+        except FileNotFoundError:
+            raise DataError(f"{path} is missing; rerun `costal campaign` on {self.root} to restore it") from None
+        if expected is not None and sha256(data) != expected:
+            raise DataError(f"{path} does not match its recorded sha256 (truncated or changed); rerun "
+                            f"`costal campaign` on {self.root} to restore it")
+        return _decode(data, path)
+
+    def write_manifest(self, manifest: Manifest) -> None:
+        write_json(self.root / MANIFEST, manifest.to_json())
+
+    def read_manifest(self) -> Manifest | None:
+        """The manifest, or None when it is missing, unreadable, edited or mistyped (it is rebuilt)."""
+        try:
+            return Manifest.from_json(read_json(self.root / MANIFEST))
+        except (FileNotFoundError, ValueError, StorageError):
+            return None
+
+    # -- ownership ---------------------------------------------------------------------------
+
+    def remove_temporaries(self) -> int:
+        """Delete temporary files a killed writer left behind; returns how many."""
+        folders = [self.root / name for name in (RUNS, GRIDS, REPORT, RENDER)]
+        found = [p for p in self.root.glob(".*.tmp") if p.is_file()] + list(temporaries(folders))
+        for path in found:
+            path.unlink(missing_ok=True)
+        return len(found)
+
+    def owned_files(self) -> list[Path]:
+        """Every file in the directory that this store's own records say costal wrote."""
+        owned: set[Path] = {self.root / HEADER, self.root / MANIFEST}
+        try:
+            header: dict[str, Any] | None = self.read_header()
+        except DataError:
+            header = None
+        keys = header_runs(header["config"]) if header else []
+        sidecars = {self.paths(k)[2] for k in keys} | set((self.root / RUNS).glob("*/*/trial*.json"))
+        for sidecar in sidecars:
+            try:
+                content = read_json(sidecar)
+            except (FileNotFoundError, ValueError):
+                continue
+            if isinstance(content, dict) and content.get("format") in (FORMAT, *OLD_FORMATS):
+                owned.add(sidecar)
+                files = content.get("files")
+                for entry in files.values() if isinstance(files, dict) else []:
+                    if isinstance(entry, dict) and isinstance(entry.get("name"), str):
+                        owned.add(sidecar.parent / Path(entry["name"]).name)
+        for key in keys:
+            owned.update(self.paths(key)[:2])
+        for surface in (header or {}).get("grids", {}):
+            owned.add(self.grid_path(surface))
+        for folder in (REPORT, RENDER):
+            owned.update(indexed_files(self.root / folder))
+        owned.update(temporaries([self.root / n for n in (RUNS, GRIDS, REPORT, RENDER)]))
+        return sorted(p for p in owned if p.is_file() and not p.is_symlink())  # costal writes no links
+
+    def clear_owned(self) -> list[Path]:
+        """Delete `owned_files` and the store's folders they leave empty; returns what was deleted."""
+        removed = self.owned_files()
+        for path in removed:
+            path.unlink(missing_ok=True)
+        folders = sorted({p.parent for p in removed} | {self.root / n for n in (RUNS, GRIDS, REPORT, RENDER)},
+                         key=lambda p: -len(p.parts))
+        for folder in folders:
+            while folder != self.root and folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
+                folder = folder.parent
+        return removed
+
+    def _recognised(self) -> bool:
+        """Whether the directory's manifest or any sidecar is costal's (the header may be damaged)."""
+        candidates = [self.root / MANIFEST, *sorted((self.root / RUNS).glob("*/*/trial*.json"))[:50]]
+        for path in candidates:
+            try:
+                content = read_json(path)
+            except (FileNotFoundError, ValueError, StorageError):
+                continue
+            if isinstance(content, dict) and content.get("format") in (FORMAT, *OLD_FORMATS):
+                return True
+        return False
+
+    def holds_foreign_files(self) -> bool:
+        """`root` holds files, but neither a header nor anything else costal recognises as its own."""
+        if not self.root.is_dir() or (self.root / HEADER).exists():
+            return False
+        entries = [p for p in self.root.iterdir() if not is_temporary(p) and p.name != LOCK_NAME]
+        return bool(entries) and not self._recognised()
+
+    # -- preflight -----------------------------------------------------------------------------
+
+    def check_writable(self, keys: Iterable[RunKey], surfaces: Iterable[str] = ()) -> list[str]:
+        """Problems that would make a file of this store impossible to write, found before any work:
+        names longer than the file system allows (temporary names included), paths beyond its
+        limit, and dangling or looping symbolic links on the way to `root`."""
+        problems = _link_problems(self.root)
+        if problems:
+            return problems
+        probe = self.root
+        while not probe.exists() and probe != probe.parent:
+            probe = probe.parent
+        name_max, path_max = _limits(probe)
+        absolute = Path(os.path.abspath(self.root))
+        for part in absolute.parts:
+            if len(part.encode("utf-8")) > name_max:
+                return [f"--out {self.root}: the name {part[:40]}... has {len(part.encode('utf-8'))} bytes, over the "
+                        f"file system's limit of {name_max}; choose a shorter name"]
+        relatives = [rel for key in keys for rel in key.relative_paths()]
+        relatives += [Path(GRIDS) / f"{slug(s)}.parquet" for s in surfaces]
+        relatives += [Path(REPORT) / f"fig_horizon_{slug(s)}.png" for s in surfaces]
+        for rel in relatives:
+            too_long = [part for part in rel.parts if len(part.encode("utf-8")) + TEMP_OVERHEAD > name_max]
+            if too_long:
+                problems.append(f"the file name {too_long[0][:40]}... ({len(too_long[0].encode('utf-8'))} bytes) is too "
+                                f"long for the file system (limit {name_max - TEMP_OVERHEAD} with costal's temporary "
+                                "suffix); shorten the surface or policy name")
+            elif len(str(absolute / rel).encode("utf-8")) + TEMP_OVERHEAD >= path_max:
+                problems.append(f"the path {absolute / rel} is too long for the file system (limit {path_max}); "
+                                "choose a shorter --out")
+            if len(problems) >= 3:
+                break
+        return problems
+
+
+def indexed_files(folder: Path) -> list[Path]:
+    """The files a report or render folder's index says costal wrote there (and the index)."""
+    try:
+        index = read_json(folder / INDEX)
+    except (FileNotFoundError, ValueError, StorageError):
+        return []
+    names = index.get("files") if isinstance(index, dict) else None
+    if not isinstance(names, list):
+        return []
+    return [folder / INDEX] + [folder / Path(n).name for n in names if isinstance(n, str)]
+
+
+def write_index(folder: Path, written: Iterable[Path]) -> None:
+    """Record in `folder`'s index that costal wrote `written` (merged with what it recorded before)."""
+    known = {p.name for p in indexed_files(folder) if p.name != INDEX}
+    write_json(folder / INDEX, {"format": FORMAT, "files": sorted(known | {Path(p).name for p in written})})
+
+
+def _limits(probe: Path) -> tuple[int, int]:
+    try:
+        return int(os.pathconf(probe, "PC_NAME_MAX")), int(os.pathconf(probe, "PC_PATH_MAX"))
+    except (OSError, ValueError):
+        return _NAME_MAX, _PATH_MAX
+
+
+def _link_problems(root: Path) -> list[str]:
+    """Dangling or looping symbolic links at `root` or above it."""
+    path = Path(os.path.abspath(root))
+    for candidate in [path, *path.parents]:
+        if os.path.islink(candidate) and not os.path.exists(candidate):
+            target = os.readlink(candidate)
+            return [f"--out {root}: {candidate} is a symbolic link to {target}, which does not exist (or loops); "
+                    "remove the link or point it at a directory"]
+    return []
+
+
+def _header_problem(header: dict[str, Any]) -> str | None:
+    config = header.get("config")
+    if header.get("kind", "campaign") not in KINDS:
+        return f"kind {header.get('kind')!r}"
+    if not isinstance(header.get("fingerprint"), str):
+        return "no fingerprint"
+    if not isinstance(config, dict):
+        return "no config object"
+    surfaces, policies, trials = config.get("surfaces"), config.get("policies"), config.get("trials")
+    if not (isinstance(surfaces, list) and all(isinstance(s, dict) and isinstance(s.get("name"), str) for s in surfaces)):
+        return "config.surfaces is not a list of {name, options}"
+    if not (isinstance(policies, list) and all(isinstance(p, str) for p in policies)):
+        return "config.policies is not a list of strings"
+    if not (isinstance(trials, int) and not isinstance(trials, bool) and trials >= 0):
+        return "config.trials is not a whole number"
+    if not isinstance(header.get("surfaces"), dict) or not isinstance(header.get("grids", {}), dict):
+        return "surfaces or grids is not an object"
+    return None
