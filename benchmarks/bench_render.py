@@ -37,21 +37,14 @@ def make_run_dir(out: Path, quick: bool) -> Path:
 
 
 def load_view(run_dir: Path):  # -> (RunView, world, traversal, completed rows, field)
-    from costal.rundir import read_run_dir
-    from costal.surfaces import get_surface
-    from experiments.render import RunView, _traversal, _world
+    from experiments.render import _traversal, load_view as stored_view
     from rover_sim.render import FieldMap
 
-    records, metrics, trajectories, config = read_run_dir(run_dir)
-    surface = get_surface(config["surface"], **config.get("surface_options", {}))
-    run = metrics[0]["run_id"]
-    rows = records[records["run_id"] == run].sort_values("step").reset_index(drop=True)
-    view = RunView(surface=surface, records=rows, legs=trajectories[run], fit=config.get("fit"),
-                   mover=config.get("mover"), label=run)
-    world = _world(surface)
-    traversal, completed_rows = _traversal(view, world)
+    view = stored_view(run_dir, None)
+    traversal, completed_rows = _traversal(view, view.world)
+    surface = view.surface
     field = FieldMap.from_points(surface.points * surface.world_scale.horizontal_m, surface.truth)
-    return view, world, traversal, completed_rows, field
+    return view, view.world, traversal, completed_rows, field
 
 
 def frame_rates(run_dir: Path, width: int, height: int, frames: int) -> dict:

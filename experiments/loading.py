@@ -16,6 +16,8 @@ A campaign file (shipped presets live in ``experiments/presets/``)::
 
     [mover]                           # or: mover = "kinematic"
     name = "rover"                    # other keys are the mover's options
+    [mover.terrain]                   # a table for a configuration option (rover: terrain,
+    margin_m = 2.0                    # params, physics, controller, limits, world_scale)
 
     [walk]                            # optional: steps, radius_dx, script_walk
     [fit]                             # preset plus any models.FitConfig field
@@ -201,8 +203,11 @@ def _mover(value: str | dict[str, Any], problems: list[str]) -> MoverSpec:
         problems.append(f'[mover] needs name = "kinematic" or "rover", got {name!r}')
         name = "kinematic"
     for key, option in list(options.items()):
-        if not isinstance(option, _SCALAR):
-            problems.append(f"mover.{key} must be a string, number or boolean, got {option!r}")
+        # One level of tables holds a configuration of the mover, e.g. [mover.terrain] margin_m = 2.0
+        # (the rover's TerrainConfig), which renders of the campaign rebuild the world with.
+        nested_ok = isinstance(option, dict) and all(isinstance(v, _SCALAR) for v in option.values())
+        if not isinstance(option, _SCALAR) and not nested_ok:
+            problems.append(f"mover.{key} must be a string, number, boolean or a table of those, got {option!r}")
             options.pop(key)
     return MoverSpec(name=name, options=options)
 

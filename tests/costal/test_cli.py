@@ -16,18 +16,28 @@ def test_surfaces_and_policies_listings(capsys, lunar_dir):
     assert "constrained:10" in capsys.readouterr().out
 
 
-def test_short_run_writes_records_and_metrics(tmp_path, capsys):
+def test_short_run_writes_a_one_unit_store(tmp_path, capsys):
+    from costal.store import RunStore, header_runs
+
     out = tmp_path / "run"
     code = main(["run", "--surface", "parabola", "--policy", "constrained:2", "--policy", "normalized",
                  "--trials", "2", "--budget", "3", "--out", str(out), "--fit", "fast"])
     assert code == 0
-    records = pd.read_parquet(out / "records.parquet")
-    assert len(records) == 4 * (11 + 3)
-    assert set(records["policy"]) == {"constrained:2", "normalized"}
-    metrics = json.loads((out / "metrics.json").read_text())
-    assert len(metrics) == 4 and all(m["metrics"]["d_c"] > 0 for m in metrics)
-    config = json.loads((out / "config.json").read_text())
-    assert config["budget"] == 3 and "torch" in config["versions"]
+    store = RunStore(out)
+    header = store.read_header()
+    assert header["kind"] == "run" and header["config"]["fit"]["preset"] == "fast" and "torch" in header["versions"]
+    keys = header_runs(header["config"])
+    assert [k.run_id for k in keys] == ["parabola/constrained:2/trial000", "parabola/normalized/trial000",
+                                        "parabola/constrained:2/trial001", "parabola/normalized/trial001"]
+    for key in keys:
+        state = store.check(key, header["fingerprint"])
+        assert state.status == "ok" and state.sidecar["metrics"]["d_c"] > 0
+        records = store.read_records(key, state.sidecar)
+        assert len(records) == 11 + 3 and set(records["policy"]) == {key.policy}
+        assert records["fit_s"].notna().sum() == 3 + 1  # wall-clock times come back from the sidecar
+    assert store.read_grid("parabola").shape == (441, 4)
+    manifest = store.read_manifest()
+    assert manifest is not None and manifest.counts()["ok"] == 4
     assert "normalized" in capsys.readouterr().out
 
 

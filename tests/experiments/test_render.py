@@ -60,10 +60,12 @@ def test_entry_points_are_registered() -> None:
     assert command.load() is add_render_parser
 
 
-def test_campaign_hook_finds_the_renderer() -> None:
-    from experiments import render_hook
-
-    assert render_hook._renderer() is not None
+def test_rover_sim_imports_nothing_of_costal_or_experiments() -> None:
+    root = Path(__file__).resolve().parents[2] / "rover_sim"
+    offenders = [p.relative_to(root).as_posix() for p in root.rglob("*.py")
+                 if any(line.lstrip().startswith(("import costal", "from costal", "import experiments", "from experiments"))
+                        for line in p.read_text().splitlines())]
+    assert offenders == []
 
 
 def test_option_and_run_errors_say_what_is_valid(kinematic_dir: Path) -> None:
@@ -103,12 +105,10 @@ def test_video_has_the_scheduled_frames_and_size(gl: None, kinematic_dir: Path, 
 
 @pytest.mark.gl
 def test_video_speedup_schedule_without_panel(gl: None, kinematic_dir: Path, tmp_path: Path) -> None:
-    from costal.rundir import read_run_dir
-    from experiments.render import render_run_dir
+    from experiments.render import load_view, render_run_dir
     from rover_sim.render.timeline import VideoTiming, frames_per_leg
 
-    _, _, trajectories, _ = read_run_dir(kinematic_dir)
-    (legs,) = trajectories.values()
+    legs = load_view(kinematic_dir, None).legs
     durations = np.array([leg[-1, 0] - leg[0, 0] for leg in legs])
     timing = VideoTiming(fps=4, speedup=20.0, max_frames_per_leg=3)
     expected = 1 + int(frames_per_leg(durations, timing).sum()) + 4  # start, legs, 1 s hold
@@ -136,36 +136,15 @@ def test_cli_renders_a_rover_run(gl: None, rover_dir: Path, tmp_path: Path, caps
 
 
 def test_refit_reproduces_the_recorded_rmse(kinematic_dir: Path) -> None:
-    from costal.rundir import read_run_dir
-    from costal.surfaces import get_surface
-    from experiments.render import RunView, _refit
+    from experiments.render import _refit, load_view
 
-    records, metrics, trajectories, config = read_run_dir(kinematic_dir)
-    surface = get_surface("parabola")
-    run = metrics[0]["run_id"]
-    view = RunView(surface=surface, records=records.sort_values("step").reset_index(drop=True),
-                   legs=trajectories[run], fit=config["fit"], mover=config["mover"], label=run)
+    view = load_view(kinematic_dir, None)
     notes: list[str] = []
     means, variances, rows = _refit(view, notes.append)
     recorded = view.records["rmse_all"].to_numpy()[rows]
-    refit = np.sqrt(np.mean((means - surface.truth) ** 2, axis=1))
+    refit = np.sqrt(np.mean((means - view.surface.truth) ** 2, axis=1))
     assert np.allclose(refit, recorded, rtol=1e-3) and not notes
     assert np.all(variances >= 0)
-
-
-@pytest.mark.gl
-def test_campaign_hook_entry_writes_named_files(gl: None, kinematic_dir: Path, tmp_path: Path) -> None:
-    from costal.rundir import read_run_dir
-    from costal.surfaces import get_surface
-    from experiments.store import trajectory_frame
-    from rover_sim.render import render_campaign_run
-
-    records, metrics, trajectories, _ = read_run_dir(kinematic_dir)
-    run = metrics[0]["run_id"]
-    written = render_campaign_run(records=records, trajectories=trajectory_frame(trajectories[run]),
-                                  surface=get_surface("parabola"), out_dir=tmp_path, video=False, still=True,
-                                  width=160, height=120)
-    assert written == [tmp_path / "parabola_constrained-2_trial000.png"] and written[0].is_file()
 
 
 def test_cli_without_a_gl_context_says_what_to_install(kinematic_dir: Path, tmp_path: Path) -> None:
