@@ -2,8 +2,9 @@
 
 `run_campaign(config, out)` is the whole of ``costal campaign``, as named steps:
 
-1. `experiments.preflight.prepare` checks every surface, the mover and `out` (all problems at
-   once), and `_check_names` every file name the campaign will write (before any work);
+1. `_check_names` checks every file name the campaign will write against the file system's
+   limits, then `experiments.preflight.prepare` every surface, the mover and `out` (all problems
+   at once), before any work;
 2. `CampaignStore.open_campaign` takes the directory's lock (one writer at a time), creates it,
    resumes the same campaign, or refuses another one; the grids are stored unless already there;
 3. `_plan_resume`: every unit (`experiments.units.plan_units`) whose runs are all stored intact
@@ -125,9 +126,9 @@ def run_campaign(
     start = time.perf_counter()
     log = log or _stderr
     out = Path(out).expanduser()
-    prepared = prepare(config, out)
     units = plan_units(config)
     _check_names(out, units, config)
+    prepared = prepare(config, out)
     grids = {name: parquet_bytes(grid_frame(surface)) for name, surface in prepared.built.items()}
     store = CampaignStore.open_campaign(out, header=header(prepared, units, grids), force=force)
     try:

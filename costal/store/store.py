@@ -317,8 +317,8 @@ class RunStore:
         problems = _link_problems(self.root)
         if problems:
             return problems
-        probe = self.root
-        while not probe.exists() and probe != probe.parent:
+        probe = Path(os.path.abspath(self.root))
+        while not os.path.exists(probe) and probe != probe.parent:  # os.path: no OSError on a long name
             probe = probe.parent
         name_max, path_max = _limits(probe)
         absolute = Path(os.path.abspath(self.root))
