@@ -30,6 +30,7 @@ def _visible_files_are_whole(root: Path) -> None:
             json.loads(path.read_text())
 
 
+@pytest.mark.multiprocess
 def test_sigkill_mid_campaign_then_resume_is_identical(tmp_path: Path):
     toml = tmp_path / "c.toml"
     toml.write_text(TINY_TOML.replace("trials = 2", "trials = 4").replace("iterations = 10", "iterations = 40"))
