@@ -12,11 +12,13 @@ Modules, in data-flow order:
 - `experiments.preflight`: every surface, the mover and the output checked before any run;
 - `experiments.units`: `plan_units` (a pure function of the config) and `run_unit` (worker side);
 - `experiments.executors`: in-process, local spawn-context processes, or a Dask cluster;
-- `experiments.store`: one Parquet file per run, atomic writes, sha256 sidecars, the manifest;
+- `experiments.store`: the campaign directory, a `costal.store.RunStore` (the format `costal run`
+  writes too: per-run Parquet files, checksummed sidecars, a typed manifest, one writer at a time);
 - `experiments.campaign`: `run_campaign`, resume and refusal logic;
 - `experiments.results`, `experiments.tables`, `experiments.figures`, `experiments.report`:
   Tables IV-VI and Figs. 3-9 from the store;
-- `experiments.render_hook`: the ``[render]`` request handed to the renderer after a campaign;
+- `experiments.render`: the one renderer of a stored run (``costal render``, ``costal run --video``);
+- `experiments.render_hook`: the ``[render]`` request, rendered after a campaign without blocking it;
 - `experiments.cli`: ``costal campaign`` and ``costal report`` (also ``python -m experiments``).
 
 Importing this package does no work: the ``costal`` CLI loads `experiments.cli` to list its

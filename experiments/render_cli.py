@@ -6,6 +6,7 @@ Usage::
     costal render runs/town --video town.mp4 --speedup 20     # H.264 traversal with the side panel
     costal render runs/town --run 1 --camera chase --video chase.mp4 --duration 15
     costal render runs/town --still t.png --gp-mean --camera oblique
+    costal render results/quick --run townsend/normalized/trial001 --video n.mp4 --panel mean   # a campaign
 
 Rendering is headless (``MUJOCO_GL=egl`` by default; ``MUJOCO_GL=osmesa`` as the fallback). This
 module imports nothing heavy: the ``costal`` parser loads it just to list commands.
@@ -21,14 +22,16 @@ from costal.errors import InputError
 def add_render_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``costal render``."""
     p = subparsers.add_parser(
-        "render", help="render a run directory: a still (PNG) and/or a traversal video (MP4)",
-        description="Render one run of a `costal run` directory off-screen (EGL; OSMesa with MUJOCO_GL=osmesa): "
-                    "a still of the finished traversal and/or an H.264 video of it with a side panel.",
+        "render", help="render a stored run (a run or campaign directory): a still (PNG) and/or a video (MP4)",
+        description="Render one run of a `costal run` or `costal campaign` directory off-screen (EGL; OSMesa "
+                    "with MUJOCO_GL=osmesa): a still of the finished traversal and/or an H.264 video of it with a "
+                    "side panel. A campaign's run is drawn with the campaign's fit and rover options.",
     )
-    p.add_argument("run_dir", metavar="RUN_DIR", help="directory written by `costal run --out`")
+    p.add_argument("run_dir", metavar="DIR", help="directory written by `costal run --out` or `costal campaign --out`")
     p.add_argument("--still", metavar="PNG", help="write a still image here")
     p.add_argument("--video", metavar="MP4", help="write a traversal video here")
-    p.add_argument("--run", help="run to render: its run id or its index in metrics.json (default: the first)")
+    p.add_argument("--run", help="run to render: its run id (surface/policy/trialNNN) or its index in the store's "
+                                 "order, surface, trial, policy (default: the first)")
     p.add_argument("--camera", choices=("top", "oblique", "chase"),
                    help="camera (default: the still shows top and oblique side by side, the video oblique)")
     p.add_argument("--width", type=int, help="width of one 3-D view, pixels (default 640)")
