@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from costal.errors import DataError, InputError
+from costal.errors import DataError, InputError, StorageError
 from costal.records import RunResult
 from costal.store.files import atomic_write, canonical_sha256, sha256, storage_error, write_json
 from costal.store.manifest import Manifest, Session, UnitEntry, now
@@ -33,17 +33,18 @@ from costal.surfaces.base import Surface
 
 __all__ = ["OutDir", "atomic_write", "prepare_out_dir", "write_json"]
 UNIT = "run"
+_MIN_FREE_BYTES = 1_000_000  # below this a run directory cannot be written (a short run stores ~50 kB)
 
 
 @dataclass(frozen=True)
 class OutDir:
-    """A checked ``--out`` directory (it exists and is writable; see `prepare_out_dir`)."""
+    """A checked ``--out`` directory (it can be created and written; see `prepare_out_dir`)."""
 
     path: Path
 
 
 def prepare_out_dir(out: str | os.PathLike[str], keys: Sequence[RunKey] = (), surfaces: Sequence[str] = ()) -> OutDir:
-    """Check ``--out`` before computing and create it (module docstring).
+    """Check ``--out`` before computing (module docstring); nothing is created yet.
 
     Args:
         out: the ``--out`` argument as given.
@@ -71,14 +72,28 @@ def prepare_out_dir(out: str | os.PathLike[str], keys: Sequence[RunKey] = (), su
     elif store.holds_foreign_files():
         raise InputError(f"--out {path} is not empty and holds no costal run; costal never deletes files it did not "
                          "write, so choose a new or empty directory")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / f".costal-probe-{os.getpid()}.tmp"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise storage_error(exc, path, "creating") from None
+    _check_file_system(path)
     return OutDir(path)
+
+
+def _check_file_system(path: Path) -> None:
+    """The nearest existing folder of `path` is on a writable file system with room; nothing is created
+    (a run that fails on bad input afterwards leaves no directory behind)."""
+    probe = Path(os.path.abspath(path))
+    while not os.path.exists(probe) and probe != probe.parent:
+        probe = probe.parent
+    try:
+        vfs = os.statvfs(probe)
+    except OSError as exc:
+        raise storage_error(exc, probe, "checking") from None
+    if vfs.f_flag & os.ST_RDONLY:
+        raise StorageError(f"--out {path}: {probe} is on a read-only file system; choose a writable directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise StorageError(f"--out {path}: {probe} is not writable (permission denied); choose a directory you can "
+                           "write to")
+    if vfs.f_bavail * vfs.f_frsize < _MIN_FREE_BYTES:
+        raise StorageError(f"--out {path}: no space left on the device of {probe}; free some space or choose another "
+                           "directory")
 
 
 def _existing_kind(store: RunStore) -> None:

@@ -16,9 +16,10 @@ The default side panel (``samples``) shows the observed values at the points sam
 the RMSE curve: everything comes from the records. Run directories do not store the GP's
 per-step predictions, so the ``mean`` and ``var`` panels (and the still's optional GP-mean sheet)
 refit the learner from the recorded samples at every refit step with the store's resolved fit
-configuration (preset and overrides, for a campaign as for a run), warm-started as the loop does. That reproduces the loop's model (the refit RMSE is checked
-against the recorded ``rmse_all``; a gap over 5 % is reported) but costs about what the run's
-fits cost (Townsend, ``fast``: about a minute).
+configuration (preset and overrides, for a campaign as for a run), warm-started as the loop does.
+That reproduces the loop's model (the refit RMSE is checked against the recorded ``rmse_all``; a
+gap over 5 % is reported) but costs about what the run's fits cost (Townsend, ``fast``: about a
+minute).
 """
 
 from __future__ import annotations
@@ -236,7 +237,8 @@ def _render(view: RunView, still: str | Path | None, video: str | Path | None, o
     means = _refit(view, log) if needs_fit else None
     written: list[Path] = []
     if still is not None:
-        sheet = None if not opts.gp_mean else FieldMap.from_points(surface.points * h, means[0][-1], label="GP mean")
+        sheet = None if means is None or not opts.gp_mean else FieldMap.from_points(surface.points * h, means[0][-1],
+                                                                                    label="GP mean")
         look = SceneConfig(cmap=opts.cmap, display_cells=192, texture_px=2048, geom_slices=24, geom_stacks=12)
         scene = build_scene(world, field, sheet=sheet, config=look)
         cameras = [opts.camera] if opts.camera else ["top", "oblique"]

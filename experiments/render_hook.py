@@ -48,7 +48,7 @@ def run_render_hook(config: CampaignConfig, store: RunStore, log: Callable[[str]
     if state.sidecar is None or not state.finished:
         log(f"[render] skipped: run {key.run_id} is not stored ({state.status})")
         return []
-    stem = f"{slug(key.surface)}_{slug(key.policy)}_trial{key.trial:03d}"
+    stem = f"{slug(key.surface)}_{slug(key.policy)}_{key.stem}"
     files = {"still": out_dir / f"{stem}.png" if request["still"] else None,
              "video": out_dir / f"{stem}.mp4" if request["video"] else None}
     record = {**request, "run_id": key.run_id, "run_sha256": state.sidecar["sha256"]}

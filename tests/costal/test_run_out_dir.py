@@ -3,7 +3,6 @@ store that ``costal report`` and ``costal render`` read like a campaign (issue 1
 
 from __future__ import annotations
 
-import errno
 import os
 from pathlib import Path
 
@@ -54,14 +53,19 @@ def test_a_bad_out_is_refused_before_computing(tmp_path: Path, never_computes: N
     assert (tmp_path / "busy" / "notes.txt").read_text() == "mine"
 
 
-def test_a_read_only_out_is_an_environment_fault(tmp_path: Path, never_computes: None,
-                                                 monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]):
-    def read_only(self: Path, *args: object, **kwargs: object) -> None:
-        raise OSError(errno.EROFS, "Read-only file system", str(self))
+@pytest.mark.parametrize("flag, free, message", [(os.ST_RDONLY, 10**9, "is on a read-only file system"),
+                                                   (0, 0, "no space left on the device")])
+def test_a_read_only_or_full_out_is_an_environment_fault(tmp_path: Path, never_computes: None,
+                                                         monkeypatch: pytest.MonkeyPatch,
+                                                         capsys: pytest.CaptureFixture[str], flag: int, free: int,
+                                                         message: str):
+    class Full:
+        f_flag, f_bavail, f_frsize = flag, free, 1
 
-    monkeypatch.setattr(Path, "mkdir", read_only)
+    monkeypatch.setattr(os, "statvfs", lambda path: Full())
     assert main([*RUN, "--out", str(tmp_path / "ro" / "run")]) == 74
-    assert "Read-only file system" in _error(capsys)
+    assert message in _error(capsys)
+    assert not (tmp_path / "ro").exists()
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
