@@ -4,7 +4,8 @@
 - `costal.store.runs`: a run's identity (`RunKey`, `run_id`), its files and their checks;
 - `costal.store.manifest`: the typed `Manifest` (runs, units, sessions);
 - `costal.store.lock`: one writer per directory (`StoreLock`, an `fcntl.flock`);
-- `costal.store.store`: `RunStore`, the directory (header, grids, runs, ownership, preflight).
+- `costal.store.layout`, `costal.store.checks`: file names, and what is checked before any work;
+- `costal.store.store`: `RunStore`, the directory (header, grids, runs, ownership).
 
 Readers (reports, renders) read stores only through these modules, so every number they read
 has been checked against a recorded sha256.

@@ -28,24 +28,15 @@ import pandas as pd
 
 from costal.errors import DataError, InputError, StorageError
 from costal.records import RunResult
-from costal.store.files import (TEMP_OVERHEAD, canonical_sha256, is_temporary, read_bytes, read_json, sha256,
+from costal.store.files import (canonical_sha256, is_temporary, read_bytes, read_json, sha256,
                                 storage_error, temporaries, write_bytes, write_json)
+from costal.store.checks import header_problem, writable_problems
+from costal.store.layout import GRIDS, HEADER, INDEX, MANIFEST, RENDER, REPORT, RUNS
 from costal.store.lock import LOCK_NAME, StoreLock
 from costal.store.manifest import Manifest
 from costal.store.runs import (FORMAT, OLD_FORMATS, RunKey, RunState, check_run, read_records,
                                read_trajectories, slug, write_run)
 
-HEADER = "campaign.json"
-MANIFEST = "manifest.json"
-RUNS = "runs"
-GRIDS = "surfaces"
-REPORT = "report"
-RENDER = "render"
-INDEX = ".costal-files.json"
-"""The index a report or render folder keeps of the files costal wrote there."""
-KINDS = ("campaign", "run")
-_NAME_MAX = 255  # bytes per path component where the file system does not say (ext4, xfs, tmpfs)
-_PATH_MAX = 4096
 
 
 def header_runs(config: dict[str, Any]) -> list[RunKey]:
@@ -167,7 +158,7 @@ class RunStore:
         if header.get("sha256") != canonical_sha256({k: v for k, v in header.items() if k != "sha256"}):
             raise DataError(f"{path} does not match its checksum (edited by hand?); restore it, or rerun the "
                             "campaign with --force to start over")
-        problem = _header_problem(header)
+        problem = header_problem(header)
         if problem:
             raise DataError(f"{path} is malformed ({problem}); rerun the campaign with --force to start over")
         return header
@@ -250,10 +241,7 @@ class RunStore:
     def owned_files(self) -> list[Path]:
         """Every file in the directory that this store's own records say costal wrote."""
         owned: set[Path] = {self.root / HEADER, self.root / MANIFEST}
-        try:
-            header: dict[str, Any] | None = self.read_header()
-        except DataError:
-            header = None
+        header = self._header_as_written()
         keys = header_runs(header["config"]) if header else []
         sidecars = {self.paths(k)[2] for k in keys} | set((self.root / RUNS).glob("*/*/trial*.json"))
         for sidecar in sidecars:
@@ -269,12 +257,23 @@ class RunStore:
                         owned.add(sidecar.parent / Path(entry["name"]).name)
         for key in keys:
             owned.update(self.paths(key)[:2])
-        for surface in (header or {}).get("grids", {}):
-            owned.add(self.grid_path(surface))
+        for spec in (header or {}).get("config", {}).get("surfaces", []):
+            owned.add(self.grid_path(spec["name"]))
         for folder in (REPORT, RENDER):
             owned.update(indexed_files(self.root / folder))
         owned.update(temporaries([self.root / n for n in (RUNS, GRIDS, REPORT, RENDER)]))
         return sorted(p for p in owned if p.is_file() and not p.is_symlink())  # costal writes no links
+
+    def _header_as_written(self) -> dict[str, Any] | None:
+        """The header if it is costal's and well formed (an older format or an edited one included:
+        it still names what costal wrote), else None."""
+        try:
+            header = read_json(self.root / HEADER)
+        except (FileNotFoundError, ValueError, StorageError):
+            return None
+        if not isinstance(header, dict) or header.get("format") not in (FORMAT, *OLD_FORMATS):
+            return None
+        return header if header_problem({**header, "grids": header.get("grids", {})}) is None else None
 
     def clear_owned(self) -> list[Path]:
         """Delete `owned_files` and the store's folders they leave empty; returns what was deleted."""
@@ -311,36 +310,8 @@ class RunStore:
     # -- preflight -----------------------------------------------------------------------------
 
     def check_writable(self, keys: Iterable[RunKey], surfaces: Iterable[str] = ()) -> list[str]:
-        """Problems that would make a file of this store impossible to write, found before any work:
-        names longer than the file system allows (temporary names included), paths beyond its
-        limit, and dangling or looping symbolic links on the way to `root`."""
-        problems = _link_problems(self.root)
-        if problems:
-            return problems
-        probe = Path(os.path.abspath(self.root))
-        while not os.path.exists(probe) and probe != probe.parent:  # os.path: no OSError on a long name
-            probe = probe.parent
-        name_max, path_max = _limits(probe)
-        absolute = Path(os.path.abspath(self.root))
-        for part in absolute.parts:
-            if len(part.encode("utf-8")) > name_max:
-                return [f"--out {self.root}: the name {part[:40]}... has {len(part.encode('utf-8'))} bytes, over the "
-                        f"file system's limit of {name_max}; choose a shorter name"]
-        relatives = [rel for key in keys for rel in key.relative_paths()]
-        relatives += [Path(GRIDS) / f"{slug(s)}.parquet" for s in surfaces]
-        relatives += [Path(REPORT) / f"fig_horizon_{slug(s)}.png" for s in surfaces]
-        for rel in relatives:
-            too_long = [part for part in rel.parts if len(part.encode("utf-8")) + TEMP_OVERHEAD > name_max]
-            if too_long:
-                problems.append(f"the file name {too_long[0][:40]}... ({len(too_long[0].encode('utf-8'))} bytes) is too "
-                                f"long for the file system (limit {name_max - TEMP_OVERHEAD} with costal's temporary "
-                                "suffix); shorten the surface or policy name")
-            elif len(str(absolute / rel).encode("utf-8")) + TEMP_OVERHEAD >= path_max:
-                problems.append(f"the path {absolute / rel} is too long for the file system (limit {path_max}); "
-                                "choose a shorter --out")
-            if len(problems) >= 3:
-                break
-        return problems
+        """Why files of this store could not be written, found before any work (`costal.store.checks`)."""
+        return writable_problems(self.root, keys, surfaces)
 
 
 def indexed_files(folder: Path) -> list[Path]:
@@ -359,41 +330,3 @@ def write_index(folder: Path, written: Iterable[Path]) -> None:
     """Record in `folder`'s index that costal wrote `written` (merged with what it recorded before)."""
     known = {p.name for p in indexed_files(folder) if p.name != INDEX}
     write_json(folder / INDEX, {"format": FORMAT, "files": sorted(known | {Path(p).name for p in written})})
-
-
-def _limits(probe: Path) -> tuple[int, int]:
-    try:
-        return int(os.pathconf(probe, "PC_NAME_MAX")), int(os.pathconf(probe, "PC_PATH_MAX"))
-    except (OSError, ValueError):
-        return _NAME_MAX, _PATH_MAX
-
-
-def _link_problems(root: Path) -> list[str]:
-    """Dangling or looping symbolic links at `root` or above it."""
-    path = Path(os.path.abspath(root))
-    for candidate in [path, *path.parents]:
-        if os.path.islink(candidate) and not os.path.exists(candidate):
-            target = os.readlink(candidate)
-            return [f"--out {root}: {candidate} is a symbolic link to {target}, which does not exist (or loops); "
-                    "remove the link or point it at a directory"]
-    return []
-
-
-def _header_problem(header: dict[str, Any]) -> str | None:
-    config = header.get("config")
-    if header.get("kind", "campaign") not in KINDS:
-        return f"kind {header.get('kind')!r}"
-    if not isinstance(header.get("fingerprint"), str):
-        return "no fingerprint"
-    if not isinstance(config, dict):
-        return "no config object"
-    surfaces, policies, trials = config.get("surfaces"), config.get("policies"), config.get("trials")
-    if not (isinstance(surfaces, list) and all(isinstance(s, dict) and isinstance(s.get("name"), str) for s in surfaces)):
-        return "config.surfaces is not a list of {name, options}"
-    if not (isinstance(policies, list) and all(isinstance(p, str) for p in policies)):
-        return "config.policies is not a list of strings"
-    if not (isinstance(trials, int) and not isinstance(trials, bool) and trials >= 0):
-        return "config.trials is not a whole number"
-    if not isinstance(header.get("surfaces"), dict) or not isinstance(header.get("grids", {}), dict):
-        return "surfaces or grids is not an object"
-    return None
