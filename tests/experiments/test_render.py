@@ -161,3 +161,33 @@ def test_cli_without_a_gl_context_says_what_to_install(kinematic_dir: Path, tmp_
     assert line.startswith("costal: error: could not create an off-screen OpenGL context with MUJOCO_GL='egl'")
     assert "sudo apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri" in line and "MUJOCO_GL=osmesa" in line
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.gl
+def test_a_campaign_render_request_is_rendered_once(gl: None, reference: Path, tmp_path: Path) -> None:
+    import shutil
+
+    from costal.store import RunStore
+    from experiments.render_hook import run_render_hook
+    from tests.experiments.campaign_helpers import tiny
+
+    out = tmp_path / "c"
+    shutil.copytree(reference, out)
+    config = tiny(render={"policy": "normalized", "trial": 1, "video": False})
+    notes: list[str] = []
+    written = run_render_hook(config, RunStore(out), notes.append)
+    assert written == [str(out / "render" / "townsend_normalized_trial001.png")]
+    assert run_render_hook(config, RunStore(out), notes.append) == []  # done: not redone
+
+
+@pytest.mark.gl
+def test_cli_renders_a_campaign_run_with_the_gp_mean_panel(gl: None, reference: Path, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    video = tmp_path / "n.mp4"
+    code = main(["render", str(reference), "--run", "townsend/normalized/trial001", "--video", str(video),
+                 "--panel", "mean", "--width", "240", "--height", "180", "--fps", "4", "--duration", "6",
+                 "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    frames = decode(video)
+    assert len(frames) == 24 and frames[0].shape == (180, 240 + 120, 3)
+    assert not np.array_equal(frames[1][:, 240:], frames[-1][:, 240:])  # the mean map evolves
