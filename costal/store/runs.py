@@ -226,7 +226,7 @@ def read_records(root: Path, key: RunKey, sidecar: dict[str, Any]) -> pd.DataFra
         DataError: the file does not match its recorded checksum or cannot be decoded.
     """
     data = _verified_bytes(root / key.relative_paths()[0], sidecar["files"]["records"]["sha256"])
-    frame = _decode(data, root / key.relative_paths()[0])
+    frame = decode_parquet(data, root / key.relative_paths()[0])
     fit_s = [np.nan if v is None else v for v in sidecar.get("timing", {}).get("fit_s", [])]
     frame["fit_s"] = np.asarray(fit_s, dtype=float) if len(fit_s) == len(frame) else np.nan
     return frame[list(COLUMNS)].astype(COLUMNS)
@@ -235,7 +235,7 @@ def read_records(root: Path, key: RunKey, sidecar: dict[str, Any]) -> pd.DataFra
 def read_trajectories(root: Path, key: RunKey, sidecar: dict[str, Any]) -> pd.DataFrame:
     """Run `key`'s long trajectory table (`TRAJECTORY_COLUMNS`), checksum verified."""
     path = root / key.relative_paths()[1]
-    return _decode(_verified_bytes(path, sidecar["files"]["trajectories"]["sha256"]), path)
+    return decode_parquet(_verified_bytes(path, sidecar["files"]["trajectories"]["sha256"]), path)
 
 
 def _json_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
@@ -243,7 +243,7 @@ def _json_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
     return {k: None if isinstance(v, float) and np.isnan(v) else v for k, v in metrics.items()}
 
 
-def _decode(data: bytes, path: Path) -> pd.DataFrame:
+def decode_parquet(data: bytes, path: Path) -> pd.DataFrame:
     try:
         return pd.read_parquet(io.BytesIO(data))
     except Exception as exc:  # pyarrow raises several types for a damaged file

@@ -28,15 +28,17 @@ import pandas as pd
 
 from costal.errors import DataError, InputError, StorageError
 from costal.records import RunResult
+from costal.store.checks import header_problem, writable_problems
 from costal.store.files import (canonical_sha256, is_temporary, read_bytes, read_json, sha256,
                                 storage_error, temporaries, write_bytes, write_json)
-from costal.store.checks import header_problem, writable_problems
 from costal.store.layout import GRIDS, HEADER, INDEX, MANIFEST, RENDER, REPORT, RUNS
 from costal.store.lock import LOCK_NAME, StoreLock
 from costal.store.manifest import Manifest
-from costal.store.runs import (FORMAT, OLD_FORMATS, RunKey, RunState, check_run, read_records,
+from costal.store.runs import (FORMAT, OLD_FORMATS, RunKey, RunState, check_run, decode_parquet, read_records,
                                read_trajectories, slug, write_run)
 
+__all__ = ["GRIDS", "HEADER", "INDEX", "MANIFEST", "RENDER", "REPORT", "RUNS", "RunStore", "header_runs",
+           "indexed_files", "seal", "write_index"]
 
 
 def header_runs(config: dict[str, Any]) -> list[RunKey]:
@@ -205,8 +207,6 @@ class RunStore:
         Raises:
             DataError: missing, truncated or changed (rerun the campaign to restore it).
         """
-        from costal.store.runs import _decode
-
         path = self.grid_path(surface)
         expected = self.read_header().get("grids", {}).get(surface)
         try:
@@ -216,7 +216,7 @@ class RunStore:
         if expected is not None and sha256(data) != expected:
             raise DataError(f"{path} does not match its recorded sha256 (truncated or changed); rerun "
                             f"`costal campaign` on {self.root} to restore it")
-        return _decode(data, path)
+        return decode_parquet(data, path)
 
     def write_manifest(self, manifest: Manifest) -> None:
         write_json(self.root / MANIFEST, manifest.to_json())
