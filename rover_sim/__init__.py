@@ -26,6 +26,8 @@ _LAZY = {
     "SlopeReport": "rover_sim.slopes",
     "slope_distribution": "rover_sim.slopes",
     "PhysicsConfig": "rover_sim.world",
+    "PHYSICS_PRESETS": "rover_sim.world",
+    "physics_preset": "rover_sim.world",
     "RoverWorld": "rover_sim.world",
     "build_world": "rover_sim.world",
     "ControllerConfig": "rover_sim.controller",

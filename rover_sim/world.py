@@ -4,7 +4,8 @@
 (hfield geom, ground friction and contact softness set on the terrain side through its higher
 contact priority), the rover (`rover_sim.vehicle`), a named light ``"sun"`` and cameras ``"top"``
 (fixed, looking down on the sample grid) and ``"chase"`` (on the rover). Solver settings follow
-MuJoCo's tuning guide: `implicitfast`, elliptic cones, Newton, a 5 ms step. The model holds no
+MuJoCo's tuning guide: `implicitfast`, elliptic cones, Newton, a 5 ms step; `PhysicsConfig` holds
+the tunable ones and `PHYSICS_PRESETS` names the ``fast`` default and the ``reference`` settings. The model holds no
 per-run state: one `MjData` per run, or one state vector per run restored into a shared `MjData`
 (`RoverWorld.set_state`).
 
@@ -25,7 +26,7 @@ from rover_sim.vehicle import AXLE, CHASSIS, LEFT_WHEELS, ROOT_JOINT, WHEELS, ad
 
 __all__ = [
     "AXLE", "CHASSIS", "LEFT_WHEELS", "ROOT_JOINT", "STATE_SPEC", "TERRAIN", "WHEELS",
-    "PhysicsConfig", "RoverWorld", "build_world",
+    "PHYSICS_PRESETS", "PhysicsConfig", "RoverWorld", "build_world", "physics_preset",
 ]
 
 TERRAIN = "terrain"
@@ -39,9 +40,21 @@ _MIN_RELIEF_M = 1e-3  # MuJoCo needs a positive hfield elevation scale, even for
 _MAX_CELL_PER_RADIUS = 1.5  # coarser cells make a sphere wheel feel each facet as a bump
 
 
+_JACOBIANS = {
+    "auto": mujoco.mjtJacobian.mjJAC_AUTO,
+    "dense": mujoco.mjtJacobian.mjJAC_DENSE,
+    "sparse": mujoco.mjtJacobian.mjJAC_SPARSE,
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class PhysicsConfig:
-    """Solver settings.
+    """Solver settings. The defaults are the ``fast`` preset; `PHYSICS_PRESETS` names them.
+
+    The contact model (timestep, cone, impedance, stiffness) is the same in every preset: leg
+    energy depends on its discretisation (a 2.5 ms step changes the energy of 12 Townsend legs
+    by 13 % against the 5 ms step, a 6.25 ms step by 14 % median leg by leg, pyramidal cones by
+    43 %), so the presets differ only in how precisely each step's constraint problem is solved.
 
     Args:
         timestep_s: physics step, seconds.
@@ -55,7 +68,10 @@ class PhysicsConfig:
             the sliding wheels of a skid-steer turn make the rover hop (measured: yaw rate
             0.13 rad/s instead of 0.55 rad/s, normal forces at 3x the weight).
         iterations: Newton iteration cap.
-        tolerance: solver tolerance.
+        tolerance: Newton tolerance (relative cost improvement that ends the iterations).
+        ls_tolerance: line-search tolerance of each Newton iteration.
+        jacobian: constraint Jacobian layout, ``"auto"`` (dense for this small model),
+            ``"dense"`` or ``"sparse"``.
     """
 
     timestep_s: float = 0.005
@@ -63,7 +79,9 @@ class PhysicsConfig:
     solref: tuple[float, float] = (0.01, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.0, 0.95, 0.001, 0.5, 2.0)
     iterations: int = 50
-    tolerance: float = 1e-8
+    tolerance: float = 1e-4
+    ls_tolerance: float = 0.5
+    jacobian: str = "sparse"
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.timestep_s) and 0 < self.timestep_s <= 0.02):
@@ -84,9 +102,35 @@ class PhysicsConfig:
             raise ValueError(f"PhysicsConfig.iterations must be an int >= 1, got {self.iterations!r}")
         if not (self.tolerance > 0):
             raise ValueError(f"PhysicsConfig.tolerance must be > 0, got {self.tolerance!r}")
+        if not (0 < self.ls_tolerance < 1):
+            raise ValueError(f"PhysicsConfig.ls_tolerance must be in (0, 1), got {self.ls_tolerance!r}")
+        if self.jacobian not in _JACOBIANS:
+            raise ValueError(
+                f"PhysicsConfig.jacobian must be one of {', '.join(_JACOBIANS)}, got {self.jacobian!r}"
+            )
         # Tuples (not lists from a TOML file) keep the config hashable: worlds are cached by it.
         object.__setattr__(self, "solref", tuple(float(v) for v in self.solref))
         object.__setattr__(self, "solimp", tuple(float(v) for v in self.solimp))
+
+
+PHYSICS_PRESETS: dict[str, PhysicsConfig] = {
+    # The settings every rover result was measured with before the fast preset: each step's
+    # constraint problem solved to 1e-8, MuJoCo's default line search and Jacobian.
+    "reference": PhysicsConfig(tolerance=1e-8, ls_tolerance=0.01, jacobian="auto"),
+    "fast": PhysicsConfig(),
+}
+"""Named solver settings: ``fast`` (the default) and ``reference`` (see `benchmarks/bench_rover.py --compare`)."""
+
+
+def physics_preset(name: str) -> PhysicsConfig:
+    """The `PHYSICS_PRESETS` entry `name`.
+
+    Raises:
+        ValueError: an unknown name (the message lists the presets).
+    """
+    if name not in PHYSICS_PRESETS:
+        raise ValueError(f"unknown physics preset {name!r}; choose one of: {', '.join(PHYSICS_PRESETS)}")
+    return PHYSICS_PRESETS[name]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -175,6 +219,8 @@ def _set_options(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
     spec.option.iterations = physics.iterations
     spec.option.tolerance = physics.tolerance
+    spec.option.ls_tolerance = physics.ls_tolerance
+    spec.option.jacobian = _JACOBIANS[physics.jacobian]
 
 
 def _add_terrain(spec: mujoco.MjSpec, terrain: Terrain, physics: PhysicsConfig) -> None:

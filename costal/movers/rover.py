@@ -32,6 +32,7 @@ so a surface that is garbage-collected takes its compiled worlds with it.
 
 from __future__ import annotations
 
+import dataclasses
 import weakref
 from collections.abc import Mapping, Sequence
 from typing import Any, TypeVar
@@ -50,7 +51,7 @@ from rover_sim.runs import DriveConfig, JobResult, LegJob, run_job
 from rover_sim.scale import WorldScale
 from rover_sim.slopes import SlopeReport, slope_distribution
 from rover_sim.terrain import TerrainConfig, sample_terrain
-from rover_sim.world import PhysicsConfig, RoverWorld, build_world
+from rover_sim.world import PHYSICS_PRESETS, PhysicsConfig, RoverWorld, build_world, physics_preset
 
 T = TypeVar("T")
 _WORLDS: weakref.WeakKeyDictionary[Surface, dict[tuple, RoverWorld]] = weakref.WeakKeyDictionary()
@@ -66,7 +67,10 @@ class RoverMover:
         terrain: heightfield sampling (a `TerrainConfig` or mapping).
         controller: waypoint controller (a `ControllerConfig` or mapping).
         limits: stuck detection (a `LegLimits` or mapping).
-        physics: solver settings (a `PhysicsConfig` or mapping).
+        physics: solver settings: a `rover_sim.world.PHYSICS_PRESETS` name (``"fast"``, the
+            default, or ``"reference"``, the settings of every rover result before the fast
+            preset), a `PhysicsConfig`, or a mapping of its fields (a ``"preset"`` key names the
+            preset the other fields replace; ``"fast"`` when absent).
         world_scale: override of the surface's default `WorldScale`.
         workers: processes for `move_many`; 1 drives every leg in this process.
         start_tolerance_m: largest accepted gap between a leg's `start_xy` and the rover, metres.
@@ -85,7 +89,7 @@ class RoverMover:
         terrain: TerrainConfig | Mapping[str, Any] | None = None,
         controller: ControllerConfig | Mapping[str, Any] | None = None,
         limits: LegLimits | Mapping[str, Any] | None = None,
-        physics: PhysicsConfig | Mapping[str, Any] | None = None,
+        physics: str | PhysicsConfig | Mapping[str, Any] | None = None,
         world_scale: WorldScale | Mapping[str, Any] | None = None,
         workers: int = 1,
         start_tolerance_m: float = _DEFAULT_START_TOLERANCE_M,
@@ -94,7 +98,7 @@ class RoverMover:
         self.scale = _coerce("world_scale", WorldScale, world_scale) or surface.world_scale
         self.params = _coerce("params", RoverParams, params) or RoverParams()
         self.terrain_config = _coerce("terrain", TerrainConfig, terrain) or TerrainConfig()
-        self.physics = _coerce("physics", PhysicsConfig, physics) or PhysicsConfig()
+        self.physics = _physics(physics)
         self.drive = DriveConfig(
             controller=_coerce("controller", ControllerConfig, controller) or ControllerConfig(),
             limits=_coerce("limits", LegLimits, limits) or LegLimits(),
@@ -258,6 +262,26 @@ def _coerce(option: str, kind: type[T], value: T | Mapping[str, Any] | None) -> 
     raise InputError(
         f"rover mover option {option} must be a {kind.__name__} or a mapping of its fields, got {type(value).__name__}"
     )
+
+
+def _physics(value: str | PhysicsConfig | Mapping[str, Any] | None) -> PhysicsConfig:
+    """The `physics` option as a `PhysicsConfig` (see `RoverMover`)."""
+    if value is None or isinstance(value, PhysicsConfig):
+        return value or PhysicsConfig()
+    if isinstance(value, str):
+        options: dict[str, Any] = {"preset": value}
+    elif isinstance(value, Mapping):
+        options = dict(value)
+    else:
+        raise InputError(
+            f"rover mover option physics must be a preset name ({', '.join(PHYSICS_PRESETS)}), a PhysicsConfig "
+            f"or a mapping of its fields, got {type(value).__name__}"
+        )
+    preset = options.pop("preset", "fast")
+    try:
+        return dataclasses.replace(physics_preset(preset), **options)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"rover mover option physics={value!r}: {exc}") from exc
 
 
 def _route(request: MoveRequest) -> np.ndarray:
