@@ -7,16 +7,28 @@ points at least half the grid width away, each leg starting where the previous o
 It reports the real-time factor (simulated seconds per wall second, and per CPU second of this
 process, which is robust to other load on the machine), legs that failed and why, and the
 measured energy per metre of path. `--flat` adds straight driving on flat ground, and
-`--parallel B` times a lockstep batch of B runs with `workers=1` against `workers=2`.
+`--parallel B` times a lockstep batch of B runs with `workers=1` against `workers=2`; `--physics`
+picks the solver preset (`rover_sim.world.PHYSICS_PRESETS`, default ``fast``).
+
+`--compare` drives one leg set per surface under the ``reference`` and the ``fast`` physics,
+side by side (`rover_sim.compare`): `--legs` legs to random grid neighbours 1-3 steps away and
+`--long` legs to far grid points, each from a fresh spawn at a random grid point with a random
+heading, every leg driven under both presets in turn. It prints per surface and pooled the speed
+ratio (CPU time per simulated second, reference over fast), the leg-by-leg energy agreement
+(median, 95th percentile and worst relative difference of electrical energy) and the fraction
+of legs with the same outcome.
 
     .venv/bin/python benchmarks/bench_rover.py            # full: 110 + 5 legs on each surface
     .venv/bin/python benchmarks/bench_rover.py --quick    # seconds: 12 + 1 legs on Townsend
+    .venv/bin/python benchmarks/bench_rover.py --compare  # 3 x 115 legs, both presets
+    .venv/bin/python benchmarks/bench_rover.py --compare --quick   # 6 legs on Townsend
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import time
 from collections import Counter
@@ -28,6 +40,8 @@ from costal.movers import MoveRequest
 from costal.movers.rover import RoverMover
 from costal.surfaces import LUNAR_DIR_ENV, get_surface
 from costal.surfaces.base import Surface
+from rover_sim.compare import Agreement, LegTask, compare_worlds
+from rover_sim.world import PHYSICS_PRESETS
 
 REPO = Path(__file__).resolve().parents[1]
 LUNAR_DIR = REPO / ".." / "shared" / "data" / "lunar"
@@ -50,10 +64,10 @@ def far_goal(surface: Surface, at: np.ndarray, rng: np.random.Generator) -> np.n
     return far[rng.integers(len(far))]
 
 
-def trial(surface: Surface, legs: int, long_legs: int, seed: int) -> dict:
+def trial(surface: Surface, legs: int, long_legs: int, seed: int, physics: str = "fast") -> dict:
     """Drive one run's trial of legs; returns timings and tallies."""
     build = time.perf_counter()
-    mover = RoverMover(surface)
+    mover = RoverMover(surface, physics=physics)
     build_s = time.perf_counter() - build
     rng = np.random.default_rng(seed)
     position = surface.points[rng.integers(surface.size)]
@@ -75,6 +89,7 @@ def trial(surface: Surface, legs: int, long_legs: int, seed: int) -> dict:
         position = leg.end_xy
     return {
         "surface": surface.name,
+        "physics": physics,
         "scale": surface.world_scale.describe(),
         "terrain_cells": list(mover.world.terrain.heights_m.shape),
         "build_s": build_s,
@@ -132,6 +147,58 @@ def parallel(surface: Surface, runs: int, steps: int, seed: int) -> dict:
     return out
 
 
+def leg_tasks(surface: Surface, legs: int, long_legs: int, seed: int) -> list[LegTask]:
+    """Independent legs: a random grid point, a random heading, a neighbour (or far) goal."""
+    rng = np.random.default_rng(seed)
+    scale = surface.world_scale
+    tasks = []
+    for kind in ["neighbour"] * legs + ["long"] * long_legs:
+        start = surface.points[rng.integers(surface.size)]
+        goal = neighbour_goal(surface, start, rng) if kind == "neighbour" else far_goal(surface, start, rng)
+        heading = float(rng.uniform(-math.pi, math.pi))
+        tasks.append(LegTask(start_m=scale.to_world_xy(start), heading_rad=heading, goal_m=scale.to_world_xy(goal)))
+    return tasks
+
+
+def compare(surface: Surface, legs: int, long_legs: int, seed: int) -> Agreement:
+    """The leg set of `surface` driven under the reference and the fast physics."""
+    reference = RoverMover(surface, physics="reference")
+    fast = RoverMover(surface, physics="fast")
+    return compare_worlds(reference.world, fast.world, leg_tasks(surface, legs, long_legs, seed), fast.drive)
+
+
+def _agreement_line(label: str, agreement: Agreement) -> str:
+    row = agreement.summary()
+    ref = Counter(o.reason for o in agreement.reference)
+    new = Counter(o.reason for o in agreement.candidate)
+    return (
+        f"{label:9s} {int(row['legs']):4d} legs | CPU per simulated s: reference {row['reference_ms_per_sim_s']:.2f} ms, "
+        f"fast {row['candidate_ms_per_sim_s']:.2f} ms, ratio x{row['speed_ratio']:.2f} | energy error: median "
+        f"{100 * row['energy_median']:.2f} %, p95 {100 * row['energy_p95']:.2f} %, worst {100 * row['energy_worst']:.2f} % "
+        f"| same outcome {100 * row['outcome_agreement']:.1f} % | reference {dict(ref)}, fast {dict(new)}"
+    )
+
+
+def run_compare(names: list[str], legs: int, long_legs: int, seed: int) -> dict:
+    """Print the side-by-side table; returns the per-surface and pooled summaries."""
+    print(f"physics reference {PHYSICS_PRESETS['reference']}")
+    print(f"physics fast      {PHYSICS_PRESETS['fast']}")
+    results: dict = {}
+    agreements = []
+    for name in names:
+        agreement = compare(get_surface(name), legs, long_legs, seed)
+        agreements.append(agreement)
+        results[name] = agreement.summary()
+        print(_agreement_line(name, agreement), flush=True)
+    pooled = Agreement(
+        reference=tuple(o for a in agreements for o in a.reference),
+        candidate=tuple(o for a in agreements for o in a.candidate),
+    )
+    results["all"] = pooled.summary()
+    print(_agreement_line("all", pooled))
+    return results
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="12 + 1 legs on Townsend only")
@@ -141,17 +208,26 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--flat", action="store_true", help="also measure J/m on flat ground")
     parser.add_argument("--parallel", type=int, default=0, metavar="B", help="also time B runs with 1 vs 2 workers")
+    parser.add_argument("--physics", choices=sorted(PHYSICS_PRESETS), default="fast", help="solver preset of a trial")
+    parser.add_argument("--compare", action="store_true", help="reference vs fast physics on the same legs")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args()
     os.environ.setdefault(LUNAR_DIR_ENV, str(LUNAR_DIR.resolve()))
     if args.quick:
-        args.surfaces, args.legs, args.long = args.surfaces or ["townsend"], 12, 1
+        args.surfaces = args.surfaces or ["townsend"]
+        args.legs, args.long = (6, 0) if args.compare else (12, 1)
+    names = args.surfaces or ["parabola", "townsend", "lunar"]
+    if args.compare:
+        results = {"compare": run_compare(names, args.legs, args.long, args.seed)}
+        if args.json:
+            args.json.write_text(json.dumps(results, indent=2))
+        return
     results: dict = {"trials": []}
-    for name in args.surfaces or ["parabola", "townsend", "lunar"]:
-        row = trial(get_surface(name), args.legs, args.long, args.seed)
+    for name in names:
+        row = trial(get_surface(name), args.legs, args.long, args.seed, args.physics)
         results["trials"].append(row)
         print(
-            f"{name:9s} {row['legs']} legs: sim {row['sim_s']:.0f} s, wall {row['wall_s']:.1f} s, "
+            f"{name:9s} {row['legs']} legs ({args.physics} physics): sim {row['sim_s']:.0f} s, wall {row['wall_s']:.1f} s, "
             f"RTF {row['rtf_wall']:.0f}x wall / {row['rtf_cpu']:.0f}x CPU; {row['reasons']}; "
             f"{row['electrical_J_per_m']:.0f} J/m electrical, {row['wheel_work_J_per_m']:.0f} J/m wheel work; "
             f"build {row['build_s']:.2f} s, hfield {row['terrain_cells']}"

@@ -175,3 +175,18 @@ def test_a_trial_of_random_neighbour_legs_mostly_arrives() -> None:
         arrived += leg.ok
         position = leg.end_xy
     assert arrived >= 0.95 * 110
+
+
+def test_physics_preset_from_a_campaign_file(tmp_path: Path) -> None:
+    """`[mover] physics = "reference"` in a campaign TOML reaches the rover mover as a preset name."""
+    from experiments.loading import load_campaign
+    from rover_sim.world import physics_preset
+
+    path = tmp_path / "c.toml"
+    path.write_text(
+        'name = "c"\npolicies = ["normalized"]\n[surfaces.parabola]\n[mover]\nname = "rover"\nphysics = "reference"\n'
+    )
+    config = load_campaign(path)
+    assert (config.mover.name, config.mover.options) == ("rover", {"physics": "reference"})
+    mover = make_mover(config.mover.name, get_surface("parabola"), **config.mover.options)
+    assert mover.physics == physics_preset("reference")

@@ -1,4 +1,8 @@
-"""Shared fixtures of the rover_sim tests: worlds on analytic terrains in metres (1 m per unit)."""
+"""Shared fixtures of the rover_sim tests: worlds on analytic terrains in metres (1 m per unit).
+
+`make_world(elevation, physics)` builds a world with a `PHYSICS_PRESETS` entry (default
+``fast``); the `physics` fixture runs a test once per preset.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +14,7 @@ import pytest
 
 from rover_sim.scale import WorldScale
 from rover_sim.terrain import sample_terrain
-from rover_sim.world import RoverWorld, build_world
+from rover_sim.world import PHYSICS_PRESETS, RoverWorld, build_world, physics_preset
 
 METRES = WorldScale(horizontal_m=1.0, vertical_m=1.0)
 BOUNDS = (-10.0, 10.0, -6.0, 6.0)  # the sample grid of the test terrains, metres
@@ -33,16 +37,23 @@ def step(height_m: float, at_x_m: float) -> ElevationFn:
 
 
 @pytest.fixture(scope="session")
-def make_world() -> Callable[[ElevationFn], RoverWorld]:
-    """Builds (and caches by elevation callable) a world over `BOUNDS`."""
-    cache: dict[ElevationFn, RoverWorld] = {}
+def make_world() -> Callable[..., RoverWorld]:
+    """Builds (and caches by elevation callable and preset) a world over `BOUNDS`."""
+    cache: dict[tuple[ElevationFn, str], RoverWorld] = {}
 
-    def make(elevation: ElevationFn) -> RoverWorld:
-        if elevation not in cache:
-            cache[elevation] = build_world(sample_terrain(elevation, BOUNDS, METRES))
-        return cache[elevation]
+    def make(elevation: ElevationFn, physics: str = "fast") -> RoverWorld:
+        if (elevation, physics) not in cache:
+            terrain = sample_terrain(elevation, BOUNDS, METRES)
+            cache[elevation, physics] = build_world(terrain, physics=physics_preset(physics))
+        return cache[elevation, physics]
 
     return make
+
+
+@pytest.fixture(params=sorted(PHYSICS_PRESETS))
+def physics(request: pytest.FixtureRequest) -> str:
+    """Each physics preset name in turn."""
+    return request.param
 
 
 @pytest.fixture(scope="session")

@@ -23,3 +23,17 @@ def test_benchmark_smoke(tmp_path: Path) -> None:
     assert row["rtf_cpu"] > 0 and row["sim_s"] > 0
     assert "slope deg: p50" in row["slopes"] and "1 unit = 6 m horizontal" in row["slopes"]
     assert "RTF" in done.stdout
+
+
+@pytest.mark.benchmark
+def test_benchmark_compare_smoke(tmp_path: Path) -> None:
+    out = tmp_path / "compare.json"
+    cmd = [sys.executable, str(BENCH), "--compare", "--quick", "--json", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(out.read_text())["compare"]
+    assert set(rows) == {"townsend", "all"} and rows["all"]["legs"] == 6
+    for key in ("speed_ratio", "energy_median", "energy_p95", "energy_worst", "outcome_agreement"):
+        assert rows["all"][key] >= 0
+    assert "physics reference" in done.stdout and "physics fast" in done.stdout
+    assert "ratio x" in done.stdout and "same outcome" in done.stdout

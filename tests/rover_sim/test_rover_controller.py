@@ -13,7 +13,7 @@ from rover_sim.params import RoverParams
 from rover_sim.route import Route
 from rover_sim.spawn import spawn
 
-from .conftest import ramp
+from .conftest import flat, ramp
 
 
 @pytest.fixture
@@ -55,7 +55,8 @@ def test_wheel_speeds_respect_the_limit(pilot: PurePursuit) -> None:
 
 
 @pytest.mark.parametrize("goal", [(6.0, 0.0), (3.0, 4.0), (-4.0, 1.0), (0.5, -5.0), (-3.0, -3.0)])
-def test_waypoints_reached_on_flat_ground(flat_world, goal: tuple[float, float]) -> None:
+def test_waypoints_reached_on_flat_ground(make_world, physics: str, goal: tuple[float, float]) -> None:
+    flat_world = make_world(flat, physics)
     data = flat_world.new_data()
     spawn(flat_world, data, np.zeros(2), 0.0)
     leg = drive_leg(flat_world, data, np.array(goal))

@@ -12,7 +12,7 @@ from rover_sim.energy import ELECTRICAL_TERMS, EnergyMeter
 from rover_sim.params import GRAVITY_MPS2, RoverParams
 from rover_sim.spawn import spawn
 
-from .conftest import ramp
+from .conftest import flat, ramp
 
 
 def test_meter_integrates_power_and_names_terms_that_sum() -> None:
@@ -35,8 +35,8 @@ def test_meter_integrates_power_and_names_terms_that_sum() -> None:
 
 
 @pytest.mark.parametrize("angle_deg", [15.0, 25.0])
-def test_climbing_a_ramp_costs_mgh_plus_rolling_resistance(make_world, angle_deg: float) -> None:
-    world = make_world(ramp(angle_deg))
+def test_climbing_a_ramp_costs_mgh_plus_rolling_resistance(make_world, physics: str, angle_deg: float) -> None:
+    world = make_world(ramp(angle_deg), physics)
     data = world.new_data()
     spawn(world, data, np.array([-7.0, 0.0]), 0.0)
     leg = drive_leg(world, data, np.array([7.0, 0.0]))
@@ -51,7 +51,8 @@ def test_climbing_a_ramp_costs_mgh_plus_rolling_resistance(make_world, angle_deg
     assert leg.energy.mechanical_positive_J == pytest.approx(expected, rel=0.05)
 
 
-def test_flat_ground_costs_crr_m_g_per_metre(flat_world) -> None:
+def test_flat_ground_costs_crr_m_g_per_metre(make_world, physics: str) -> None:
+    flat_world = make_world(flat, physics)
     p = flat_world.params
     per_metre = p.rolling_resistance * p.total_mass_kg * GRAVITY_MPS2
     work = {}
@@ -68,7 +69,8 @@ def test_flat_ground_costs_crr_m_g_per_metre(flat_world) -> None:
     assert (w_long - w_short) / (d_long - d_short) == pytest.approx(per_metre, rel=0.10)
 
 
-def test_electrical_estimate_exceeds_wheel_work_and_its_terms_sum(flat_world) -> None:
+def test_electrical_estimate_exceeds_wheel_work_and_its_terms_sum(make_world, physics: str) -> None:
+    flat_world = make_world(flat, physics)
     data = flat_world.new_data()
     spawn(flat_world, data, np.array([0.0, 0.0]), 0.0)
     leg = drive_leg(flat_world, data, np.array([-3.0, 2.0]))  # behind: turns in place first

@@ -27,8 +27,8 @@ def _drive(world, start, goal, limits=LIMITS):
         (ramp(45.0, foot_x_m=1.0), {"stuck", "tilt"}),  # steeper than the friction angle (atan 0.8 = 39 deg)
     ],
 )
-def test_wall_or_too_steep_slope_ends_the_leg_within_its_time_limit(make_world, elevation, reasons) -> None:
-    world = make_world(elevation)
+def test_wall_or_too_steep_slope_ends_the_leg_within_its_time_limit(make_world, physics, elevation, reasons) -> None:
+    world = make_world(elevation, physics)
     leg = _drive(world, (-3.0, 0.0), (6.0, 0.0))
     assert not leg.ok
     assert leg.reason in reasons

@@ -1,0 +1,96 @@
+"""Physics presets: ``reference`` reproduces the earlier legs bit for bit, ``fast`` agrees with it."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+
+import numpy as np
+import pytest
+
+from costal.errors import InputError
+from costal.movers.rover import RoverMover
+from costal.surfaces import get_surface
+from rover_sim.compare import LegTask, compare_worlds
+from rover_sim.world import PHYSICS_PRESETS, PhysicsConfig, physics_preset
+
+# The first leg of a Townsend run, driven with the settings every rover result had before the
+# fast preset existed (recorded with that code): grid point (2.0, 1.75) to (2.25, 1.75).
+_REFERENCE_LEG = {
+    "start": (2.0, 1.75),
+    "goal": (2.25, 1.75),
+    "energy_J": 332.38948481037835,
+    "duration_s": 3.899999999999917,
+    "samples": 79,
+    "trajectory_sha256": "4b0fe020818f6f82aaf80658ac59a1a1e4e73319767ed7a0ac098d5e57212e27",
+}
+_SOLVER_FIELDS = {"tolerance", "ls_tolerance", "jacobian"}  # all a preset may change
+
+
+def test_presets_share_the_contact_model_and_differ_only_in_solver_precision() -> None:
+    assert set(PHYSICS_PRESETS) == {"reference", "fast"}
+    assert PhysicsConfig() == physics_preset("fast")
+    reference, fast = physics_preset("reference"), physics_preset("fast")
+    differ = {f.name for f in dataclasses.fields(PhysicsConfig) if getattr(reference, f.name) != getattr(fast, f.name)}
+    assert differ == _SOLVER_FIELDS
+    assert (reference.tolerance, reference.ls_tolerance, reference.jacobian) == (1e-8, 0.01, "auto")
+
+
+def test_unknown_preset_names_the_choices() -> None:
+    with pytest.raises(ValueError, match="unknown physics preset 'exact'; choose one of: reference, fast"):
+        physics_preset("exact")
+    surface = get_surface("parabola")
+    with pytest.raises(InputError, match="option physics='exact': unknown physics preset"):
+        RoverMover(surface, physics="exact")
+    with pytest.raises(InputError, match="option physics=.*unexpected keyword argument 'cone'"):
+        RoverMover(surface, physics={"preset": "reference", "cone": "pyramidal"})
+
+
+def test_physics_option_as_a_name_or_a_mapping_over_a_preset() -> None:
+    surface = get_surface("parabola")
+    assert RoverMover(surface).physics == physics_preset("fast")
+    assert RoverMover(surface, physics="reference").physics == physics_preset("reference")
+    mapped = RoverMover(surface, physics={"preset": "reference", "solref": [0.012, 1.0]}).physics
+    assert mapped == dataclasses.replace(physics_preset("reference"), solref=(0.012, 1.0))
+    assert RoverMover(surface, physics="reference").world is not RoverMover(surface).world
+
+
+def test_reference_reproduces_the_previous_leg_bit_for_bit() -> None:
+    leg = RoverMover(get_surface("townsend"), physics="reference").move(
+        0, np.array(_REFERENCE_LEG["start"]), np.array(_REFERENCE_LEG["goal"])
+    )
+    assert leg.reason == "arrived"
+    assert leg.energy_J == _REFERENCE_LEG["energy_J"]
+    assert leg.duration_s == _REFERENCE_LEG["duration_s"]
+    assert len(leg.trajectory) == _REFERENCE_LEG["samples"]
+    digest = hashlib.sha256(np.ascontiguousarray(leg.trajectory).tobytes()).hexdigest()
+    assert digest == _REFERENCE_LEG["trajectory_sha256"]
+
+
+def test_fast_agrees_with_reference_leg_by_leg() -> None:
+    """Eight Townsend legs from random grid points and headings to grid points 1-3 steps away.
+
+    The full check (>= 300 legs on three surfaces, median <= 2 %, p95 <= 5 %) is
+    `benchmarks/bench_rover.py --compare`; single legs with turns in place differ by a few
+    per cent between any two solver precisions (1e-8 against 1e-10 included), so on eight legs
+    the worst is held to 10 %.
+    """
+    surface = get_surface("townsend")
+    reference = RoverMover(surface, physics="reference")
+    fast = RoverMover(surface, physics="fast")
+    rng = np.random.default_rng(7)
+    tasks = []
+    for _ in range(8):
+        start = surface.points[rng.integers(surface.size)]
+        step = rng.choice([-3, -2, -1, 1, 2, 3], size=2)
+        x0, x1, y0, y1 = surface.bounds
+        goal = np.clip(start + step * surface.dx, [x0, y0], [x1, y1])
+        heading = float(rng.uniform(-math.pi, math.pi))
+        to_world = surface.world_scale.to_world_xy
+        tasks.append(LegTask(start_m=to_world(start), heading_rad=heading, goal_m=to_world(goal)))
+    agreement = compare_worlds(reference.world, fast.world, tasks, fast.drive)
+    summary = agreement.summary()
+    assert agreement.outcome_agreement == 1.0, [(r.reason, c.reason) for r, c in zip(agreement.reference, agreement.candidate)]
+    assert summary["energy_median"] <= 0.02, agreement.energy_error
+    assert summary["energy_worst"] <= 0.10, agreement.energy_error
