@@ -172,9 +172,10 @@ def _agreement_line(label: str, agreement: Agreement) -> str:
     ref = Counter(o.reason for o in agreement.reference)
     new = Counter(o.reason for o in agreement.candidate)
     return (
-        f"{label:9s} {int(row['legs']):4d} legs | CPU per simulated s: reference {row['reference_ms_per_sim_s']:.2f} ms, "
-        f"fast {row['candidate_ms_per_sim_s']:.2f} ms, ratio x{row['speed_ratio']:.2f} | energy error: median "
-        f"{100 * row['energy_median']:.2f} %, p95 {100 * row['energy_p95']:.2f} %, worst {100 * row['energy_worst']:.2f} % "
+        f"{label:9s} {int(row['legs']):4d} legs | CPU per simulated s: reference "
+        f"{row['reference_ms_per_sim_s']:.2f} ms, fast {row['candidate_ms_per_sim_s']:.2f} ms, "
+        f"ratio x{row['speed_ratio']:.2f} | energy error: median {100 * row['energy_median']:.2f} %, "
+        f"p95 {100 * row['energy_p95']:.2f} %, worst {100 * row['energy_worst']:.2f} % "
         f"| same outcome {100 * row['outcome_agreement']:.1f} % | reference {dict(ref)}, fast {dict(new)}"
     )
 
@@ -227,7 +228,8 @@ def main() -> None:
         row = trial(get_surface(name), args.legs, args.long, args.seed, args.physics)
         results["trials"].append(row)
         print(
-            f"{name:9s} {row['legs']} legs ({args.physics} physics): sim {row['sim_s']:.0f} s, wall {row['wall_s']:.1f} s, "
+            f"{name:9s} {row['legs']} legs ({args.physics} physics): sim {row['sim_s']:.0f} s, "
+            f"wall {row['wall_s']:.1f} s, "
             f"RTF {row['rtf_wall']:.0f}x wall / {row['rtf_cpu']:.0f}x CPU; {row['reasons']}; "
             f"{row['electrical_J_per_m']:.0f} J/m electrical, {row['wheel_work_J_per_m']:.0f} J/m wheel work; "
             f"build {row['build_s']:.2f} s, hfield {row['terrain_cells']}"

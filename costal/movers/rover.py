@@ -23,6 +23,10 @@ After a leg that ends tilted or off the map, the next leg first rescues the rove
 upright where it stood, `rover_sim.runs`; a rover that left the usable map is carried back to the
 nearest point safely on it). `reset(run_id)` forgets a run.
 
+Solver settings come from a named preset (`physics="fast"`, the default, or `"reference"`, the
+settings of every rover result before the fast preset; `rover_sim.world.PHYSICS_PRESETS`), so a
+campaign file can pick one with `physics = "reference"` in its `[mover]` table.
+
 `move_many` drives the legs of different runs in a process pool when `workers > 1`; results are
 bit-identical to `workers=1` (see `rover_sim.parallel`). The default is `workers=1`: on the
 2-core development machine the pool did not pay (see `benchmarks/bench_rover.py --parallel`).

@@ -184,7 +184,8 @@ def test_physics_preset_from_a_campaign_file(tmp_path: Path) -> None:
 
     path = tmp_path / "c.toml"
     path.write_text(
-        'name = "c"\ntrials = 1\npolicies = ["normalized"]\n[surfaces.parabola]\n[mover]\nname = "rover"\nphysics = "reference"\n'
+        'name = "c"\ntrials = 1\npolicies = ["normalized"]\n[surfaces.parabola]\n'
+        '[mover]\nname = "rover"\nphysics = "reference"\n'
     )
     config = load_campaign(path)
     assert (config.mover.name, config.mover.options) == ("rover", {"physics": "reference"})

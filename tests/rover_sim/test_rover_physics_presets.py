@@ -91,6 +91,7 @@ def test_fast_agrees_with_reference_leg_by_leg() -> None:
         tasks.append(LegTask(start_m=to_world(start), heading_rad=heading, goal_m=to_world(goal)))
     agreement = compare_worlds(reference.world, fast.world, tasks, fast.drive)
     summary = agreement.summary()
-    assert agreement.outcome_agreement == 1.0, [(r.reason, c.reason) for r, c in zip(agreement.reference, agreement.candidate)]
+    reasons = [(r.reason, c.reason) for r, c in zip(agreement.reference, agreement.candidate)]
+    assert agreement.outcome_agreement == 1.0, reasons
     assert summary["energy_median"] <= 0.02, agreement.energy_error
     assert summary["energy_worst"] <= 0.10, agreement.energy_error
