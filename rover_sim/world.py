@@ -52,9 +52,10 @@ class PhysicsConfig:
     """Solver settings. The defaults are the ``fast`` preset; `PHYSICS_PRESETS` names them.
 
     The contact model (timestep, cone, impedance, stiffness) is the same in every preset: leg
-    energy depends on its discretisation (a 2.5 ms step changes the energy of 12 Townsend legs
-    by 13 % against the 5 ms step, a 6.25 ms step by 14 % median leg by leg, pyramidal cones by
-    43 %), so the presets differ only in how precisely each step's constraint problem is solved.
+    energy depends on its discretisation (measured on 40 Townsend legs, median change leg by
+    leg: a 6.25 ms step 14.5 %, pyramidal cones 43 %; 12 legs at a 2.5 ms step used 13 % less
+    energy in total), so the presets differ only in how precisely each step's constraint problem
+    is solved.
 
     Args:
         timestep_s: physics step, seconds.
