@@ -8,7 +8,7 @@ Modules, one concept each: `scale` (native units -> metres), `terrain` (surface 
 `world` (terrain + rover + scene compiled), `route` (the path a leg follows), `controller`
 (pure pursuit), `energy` (meter),
 `drive` (one leg, stuck detection), `spawn` (placing a rover), `runs` (state across legs),
-`parallel` (process pool). `render` (off-screen rendering) is a separate subpackage.
+`parallel` (process pool), `compare` (the same legs under two solver presets). `render` (off-screen rendering) is a separate subpackage.
 """
 
 from __future__ import annotations
@@ -45,6 +45,9 @@ _LAZY = {
     "JobResult": "rover_sim.runs",
     "run_job": "rover_sim.runs",
     "LegPool": "rover_sim.parallel",
+    "LegTask": "rover_sim.compare",
+    "Agreement": "rover_sim.compare",
+    "compare_worlds": "rover_sim.compare",
 }
 
 __all__ = ["WorldScale", *_LAZY]
