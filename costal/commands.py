@@ -7,9 +7,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from costal.errors import CostalError, InputError
+
+if TYPE_CHECKING:
+    from costal.loop import LoopConfig
 
 DEFAULT_POLICIES = ("constrained:2",)
 
@@ -71,7 +74,7 @@ def surface_options(args: argparse.Namespace) -> dict[str, Any]:
     return {k: v for k, v in (("lamp", args.lamp), ("dem", args.dem)) if v is not None}
 
 
-def loop_config(args: argparse.Namespace):
+def loop_config(args: argparse.Namespace) -> LoopConfig:
     """`LoopConfig` from the shared loop options."""
     from costal.compat import Compat
     from costal.loop import LoopConfig

@@ -74,5 +74,4 @@ def initial_walk(surface: Surface, rng: np.random.Generator, config: WalkConfig)
 
 def distinct_in_order(indices: list[int]) -> list[int]:
     """`indices` with later repeats removed."""
-    seen: set[int] = set()
-    return [i for i in indices if not (i in seen or seen.add(i))]
+    return list(dict.fromkeys(indices))

@@ -15,7 +15,7 @@ from importlib.metadata import entry_points
 GROUP = "costal.commands"
 
 
-def add_plugin_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_plugin_commands(subparsers: argparse._SubParsersAction) -> None:
     """Add every installed plugin command; one that cannot be imported is reported and skipped."""
     for ep in sorted(entry_points(group=GROUP), key=lambda e: e.name):
         try:

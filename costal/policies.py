@@ -67,8 +67,15 @@ class CandidateView:
 class QueryPolicy(Protocol):
     """Scores candidates; `select` returns an index into the candidates."""
 
-    spec: str
-    cost_model: str
+    @property
+    def spec(self) -> str:
+        """The spec string the policy was made from."""
+        ...
+
+    @property
+    def cost_model(self) -> str:
+        """The name of the cost model the policy prices moves with."""
+        ...
 
     def select(self, view: CandidateView, cost: np.ndarray, unit_cost: float) -> int: ...
 

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from costal.rundir import atomic_write
+from costal.store.files import atomic_write
 from experiments.config import slug
 from experiments.results import CampaignResults
 from experiments.tables import PAPER_METRICS

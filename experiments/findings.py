@@ -19,6 +19,7 @@ the largest distinguishable reduction against each baseline and lists the rest a
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -87,7 +88,7 @@ def _against(rows: pd.DataFrame, baseline: str, metric: MetricDef) -> str:
     rows = rows[(rows["baseline"] == baseline) & (rows["n"] > 0)]
     if rows.empty:
         return f"Against {baseline}: no usable pairs."
-    def item(r) -> str:
+    def item(r: Any) -> str:
         return f"{r.policy} (ratio {r.ratio:.3g}, {_ci(r.ratio_lo, r.ratio_hi)}, Holm p {_p(r.p_holm)})"
     lower = [item(r) for r in rows.itertuples() if r.distinguishable and r.diff < 0]
     higher = [item(r) for r in rows.itertuples() if r.distinguishable and r.diff > 0]

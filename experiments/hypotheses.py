@@ -41,6 +41,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import pandas as pd
 from scipy import stats as sps
 
 from experiments.results import CampaignResults
@@ -89,7 +90,7 @@ def _classify(low: float, high: float, threshold: float) -> str:
     return "below" if high < threshold else "above" if low > threshold else "contains"
 
 
-def _ratio(results: CampaignResults, surface: str, key: str, policy: str, baseline: str, flags) -> dict:
+def _ratio(results: CampaignResults, surface: str, key: str, policy: str, baseline: str, flags: pd.Series) -> dict:
     pr = pairs(results, surface, MetricDef(key, key, "", True), policy, baseline, flags=flags)
     out = compare(pr.policy, pr.baseline, key=f"hypotheses/{surface}/{key}/{policy}/{baseline}")
     out["excluded"] = pr.excluded
@@ -113,7 +114,7 @@ def _aggregate(hypothesis: str, surface: str, distance: str, per: dict[str, str]
     return Verdict(hypothesis, surface, distance, "inconclusive" if kinds == {"inconclusive"} else f"mixed ({listing})", details)
 
 
-def h1(results: CampaignResults, surface: str, distance: str, flags) -> Verdict:
+def h1(results: CampaignResults, surface: str, distance: str, flags: pd.Series) -> Verdict:
     """H1 on one surface (see the module docstring)."""
     dist, _ = DISTANCES[distance]
     aware = [p for p in results.policies if horizon(p) is not None or p == "normalized"]
@@ -134,7 +135,7 @@ def h1(results: CampaignResults, surface: str, distance: str, flags) -> Verdict:
     return _aggregate("H1", surface, distance, per, details)
 
 
-def h2(results: CampaignResults, surface: str, distance: str, flags) -> Verdict:
+def h2(results: CampaignResults, surface: str, distance: str, flags: pd.Series) -> Verdict:
     """H2 on one surface."""
     _, edc = DISTANCES[distance]
     constrained = [p for p in results.policies if horizon(p) is not None]
@@ -157,7 +158,7 @@ def _spearman(k: np.ndarray, counts: np.ndarray) -> float:
         return float(sps.spearmanr(k, counts).statistic)
 
 
-def h3(results: CampaignResults, surface: str, distance: str, flags) -> Verdict:
+def h3(results: CampaignResults, surface: str, distance: str, flags: pd.Series) -> Verdict:
     """H3 (a) and (b) on one surface; the outcome is ``a: ...; b: ...``."""
     ks = sorted((k, p) for p in results.policies if (k := horizon(p)) is not None)
     if len(ks) < 2:

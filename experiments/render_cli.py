@@ -19,7 +19,7 @@ import argparse
 from costal.errors import InputError
 
 
-def add_render_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_render_parser(subparsers: argparse._SubParsersAction) -> None:
     """Add ``costal render``."""
     p = subparsers.add_parser(
         "render", help="render a stored run (a run or campaign directory): a still (PNG) and/or a video (MP4)",

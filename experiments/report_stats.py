@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from costal.rundir import atomic_write
+from costal.store.files import write_bytes
 from experiments.config import slug
 from experiments.figures import save
 from experiments.figures_pareto import pareto_ci_figure
@@ -30,7 +30,7 @@ from experiments.tables import stats_markdown
 
 
 def _write(path: Path, text: str) -> Path:
-    atomic_write(path, lambda h: h.write(text.encode("utf-8")))
+    write_bytes(path, text.encode("utf-8"))
     return path
 
 

@@ -61,6 +61,7 @@ import warnings
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -322,7 +323,7 @@ def comparison_table(results: CampaignResults, baselines: Sequence[str] | None =
     """
     chosen = baselines_for(results, baselines)
     flags = converged_flags(results)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for surface in results.surfaces:
         traces = cost_traces(results, surface)
         for metric in metric_defs(results):

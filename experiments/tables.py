@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from costal.rundir import atomic_write
+from costal.store.files import write_bytes
 from experiments.config import slug
 from experiments.results import CampaignResults
 
@@ -86,10 +86,10 @@ def write_tables(results: CampaignResults, out: Path) -> list[Path]:
         sections.append(text)
         csv = table.reset_index().assign(surface=surface).to_csv(index=False, float_format="%.10g")
         for path, content in ((out / f"table_{slug(surface)}.md", text), (out / f"table_{slug(surface)}.csv", csv)):
-            atomic_write(path, lambda h, c=content: h.write(c.encode("utf-8")))
+            write_bytes(path, content.encode("utf-8"))
             written.append(path)
     combined = out / "tables.md"
-    atomic_write(combined, lambda h: h.write("\n".join(sections).encode("utf-8")))
+    write_bytes(combined, "\n".join(sections).encode("utf-8"))
     written.append(combined)
     return written
 

@@ -29,6 +29,7 @@ Modelling choices, and why:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -182,6 +183,6 @@ class RoverParams:
         return self.max_speed_mps / self.wheel_radius_m
 
 
-def _require(name: str, value: object, ok, expected: str) -> None:
+def _require(name: str, value: object, ok: Callable[[float], bool], expected: str) -> None:
     if not (isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value) and ok(value)):
         raise ValueError(f"RoverParams.{name} must be {expected}, got {value!r}")

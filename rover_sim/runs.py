@@ -100,8 +100,10 @@ def run_job(world: RoverWorld, data: mujoco.MjData, job: LegJob, drive: DriveCon
     if job.state is None:
         heading = job.spawn_heading_rad
         if heading is None:
+            assert job.spawn_xy_m is not None
             offset = job.goals_m[0] - np.asarray(job.spawn_xy_m, dtype=float)
             heading = math.atan2(offset[1], offset[0]) if np.hypot(*offset) > 0 else 0.0
+        assert job.spawn_xy_m is not None  # LegJob.__post_init__ requires it without a state
         spawn(world, data, _clamp(world, job.spawn_xy_m), heading, drive.spawn_settle_s)
     else:
         world.set_state(data, job.state)

@@ -110,7 +110,7 @@ class RouteEnergyCost:
         turn = turn_angles(np.asarray(start_xy, dtype=float), np.atleast_2d(candidates), self.energy.heading)
         return dist[nodes] + self.energy.k.turn_J_per_rad() * turn
 
-    def search_from(self, start_xy: np.ndarray):
+    def search_from(self, start_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
         return self.planner.search(start_xy)
 
     def plan(self, start_xy: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
