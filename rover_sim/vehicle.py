@@ -41,52 +41,69 @@ _Z_TO_Y = [math.cos(-math.pi / 4), math.sin(-math.pi / 4), 0.0, 0.0]  # rotates 
 
 
 def add_rover(spec: mujoco.MjSpec, params: RoverParams) -> None:
-    """Add the rover's materials, bodies, joints, colliders, chase camera and drives to `spec`."""
-    length, width, height = params.chassis_size_m
+    """Add the rover's materials, bodies, joints, colliders, chase camera and drives to `spec`.
+
+    Elements are added in a fixed order (chassis, its geoms and camera, front axle, wheels with
+    their drives), which fixes the compiled model's element order and so its numerics.
+    """
     spec.add_material(name="body", rgba=[0.85, 0.65, 0.15, 1.0], specular=0.3)
     spec.add_material(name="tyre", rgba=[0.12, 0.12, 0.12, 1.0])
+    chassis = _add_chassis(spec, params)
+    axle = _add_front_axle(chassis, params)
+    for wheel in WHEELS:
+        sx, sy = _WHEEL_SIGNS[wheel]
+        # Front wheels hang from the axle (on its centre line), rear wheels from the chassis.
+        parent, pos = (
+            (axle, [0.0, sy * params.track_m / 2, 0.0])
+            if sx > 0
+            else (chassis, [-params.wheelbase_m / 2, sy * params.track_m / 2, params.axle_height_m])
+        )
+        _add_wheel(parent, wheel, pos, params)
+        _add_drive(spec, wheel, params)
+
+
+def _inertial(mass: float, inertia: tuple[float, float, float]) -> dict[str, object]:
+    """Explicit inertial keywords; MjSpec would otherwise put the inertial frame at `pos`."""
+    return {"mass": mass, "inertia": list(inertia), "ipos": [0.0, 0.0, 0.0], "iquat": [1.0, 0.0, 0.0, 0.0],
+            "explicitinertial": True}
+
+
+def _visual(**geom: object) -> dict[str, object]:
+    """Keywords of a geom that is only seen, never collides."""
+    return {**geom, "contype": 0, "conaffinity": 0, "group": _VISUAL_GROUP}
+
+
+def _collider(**geom: object) -> dict[str, object]:
+    """Keywords of a collider that meets the terrain only."""
+    return {**geom, "contype": _ROVER_BITS[0], "conaffinity": _ROVER_BITS[1], "group": _COLLIDER_GROUP,
+            "rgba": [0.3, 0.3, 0.3, 0.3]}
+
+
+def _add_chassis(spec: mujoco.MjSpec, params: RoverParams) -> mujoco.MjsBody:
+    """The chassis body with its free joint, visual box, belly skids, nose and chase camera."""
+    length, width, height = params.chassis_size_m
     chassis = spec.worldbody.add_body(
-        name=CHASSIS,
-        pos=[0.0, 0.0, 1.0],
-        mass=params.chassis_mass_kg,
-        inertia=list(params.chassis_inertia_kgm2),
-        ipos=[0.0, 0.0, 0.0],  # MjSpec would otherwise put the inertial frame at `pos`
-        iquat=[1.0, 0.0, 0.0, 0.0],
-        explicitinertial=True,
+        name=CHASSIS, pos=[0.0, 0.0, 1.0], **_inertial(params.chassis_mass_kg, params.chassis_inertia_kgm2)
     )
     chassis.add_freejoint(name=ROOT_JOINT)
-    chassis.add_geom(
-        name=CHASSIS,
-        type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[length / 2, width / 2, height / 2],
-        material="body",
-        contype=0,
-        conaffinity=0,
-        group=_VISUAL_GROUP,
-    )
+    chassis.add_geom(**_visual(name=CHASSIS, type=mujoco.mjtGeom.mjGEOM_BOX,
+                               size=[length / 2, width / 2, height / 2], material="body"))
     skid = _SKID_RADIUS_M
     for i, (sx, sy) in enumerate(_SKIDS):
-        chassis.add_geom(
+        chassis.add_geom(**_collider(
             name=f"{CHASSIS}_skid_{i}",
             type=mujoco.mjtGeom.mjGEOM_SPHERE,
             size=[skid, 0.0, 0.0],
             pos=[sx * (length / 2 - skid), sy * (width / 2 - skid), -height / 2 + skid],
             friction=[0.5, 0.005, 0.0001],
-            contype=_ROVER_BITS[0],
-            conaffinity=_ROVER_BITS[1],
-            group=_COLLIDER_GROUP,
-            rgba=[0.3, 0.3, 0.3, 0.3],
-        )
-    chassis.add_geom(  # a dark nose so renders show the heading
+        ))
+    chassis.add_geom(**_visual(  # a dark nose so renders show the heading
         name="nose",
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[0.03, width / 2 * 0.8, height / 4],
         pos=[length / 2, 0.0, height / 4],
         rgba=[0.15, 0.15, 0.2, 1.0],
-        contype=0,
-        conaffinity=0,
-        group=_VISUAL_GROUP,
-    )
+    ))
     pitch = math.radians(_CHASE_PITCH_DEG)
     chassis.add_camera(
         name="chase",
@@ -94,14 +111,14 @@ def add_rover(spec: mujoco.MjSpec, params: RoverParams) -> None:
         pos=list(_CHASE_OFFSET_M),
         xyaxes=[0.0, -1.0, 0.0, math.sin(pitch), 0.0, math.cos(pitch)],
     )
+    return chassis
+
+
+def _add_front_axle(chassis: mujoco.MjsBody, params: RoverParams) -> mujoco.MjsBody:
+    """The front axle: a limited, damped roll pivot along x carrying the front wheels."""
     axle = chassis.add_body(
-        name=AXLE,
-        pos=[params.wheelbase_m / 2, 0.0, params.axle_height_m],
-        mass=params.axle_mass_kg,
-        inertia=list(params.axle_inertia_kgm2),
-        ipos=[0.0, 0.0, 0.0],
-        iquat=[1.0, 0.0, 0.0, 0.0],
-        explicitinertial=True,
+        name=AXLE, pos=[params.wheelbase_m / 2, 0.0, params.axle_height_m],
+        **_inertial(params.axle_mass_kg, params.axle_inertia_kgm2),
     )
     axle.add_joint(
         name=AXLE,
@@ -111,64 +128,38 @@ def add_rover(spec: mujoco.MjSpec, params: RoverParams) -> None:
         limited=mujoco.mjtLimited.mjLIMITED_TRUE,
         damping=params.axle_roll_damping_Nms,
     )
-    axle.add_geom(
-        name=f"{AXLE}_visual",
-        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-        size=[0.025, params.track_m / 2, 0.0],
-        quat=_Z_TO_Y,
-        rgba=[0.3, 0.3, 0.32, 1.0],
-        contype=0,
-        conaffinity=0,
-        group=_VISUAL_GROUP,
+    axle.add_geom(**_visual(name=f"{AXLE}_visual", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                            size=[0.025, params.track_m / 2, 0.0], quat=_Z_TO_Y, rgba=[0.3, 0.3, 0.32, 1.0]))
+    return axle
+
+
+def _add_wheel(parent: mujoco.MjsBody, wheel: str, pos: list[float], params: RoverParams) -> None:
+    """One wheel: its body, hinge (rolling resistance as Coulomb friction), collider and visual."""
+    body = parent.add_body(name=f"wheel_{wheel}", pos=pos, **_inertial(params.wheel_mass_kg, params.wheel_inertia_kgm2))
+    body.add_joint(
+        name=f"wheel_{wheel}",
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=[0.0, 1.0, 0.0],
+        frictionloss=params.rolling_torque_Nm,
+        armature=params.armature_kgm2,
     )
-    for wheel in WHEELS:
-        sx, sy = _WHEEL_SIGNS[wheel]
-        # Front wheels hang from the axle (on its centre line), rear wheels from the chassis.
-        parent, pos = (
-            (axle, [0.0, sy * params.track_m / 2, 0.0])
-            if sx > 0
-            else (chassis, [-params.wheelbase_m / 2, sy * params.track_m / 2, params.axle_height_m])
-        )
-        body = parent.add_body(
-            name=f"wheel_{wheel}",
-            pos=pos,
-            mass=params.wheel_mass_kg,
-            inertia=list(params.wheel_inertia_kgm2),
-            ipos=[0.0, 0.0, 0.0],
-            iquat=[1.0, 0.0, 0.0, 0.0],
-            explicitinertial=True,
-        )
-        body.add_joint(
-            name=f"wheel_{wheel}",
-            type=mujoco.mjtJoint.mjJNT_HINGE,
-            axis=[0.0, 1.0, 0.0],
-            frictionloss=params.rolling_torque_Nm,
-            armature=params.armature_kgm2,
-        )
-        body.add_geom(
-            name=f"wheel_{wheel}",
-            type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[params.wheel_radius_m, 0.0, 0.0],
-            friction=[params.friction_wheel, 0.005, 0.0001],
-            condim=3,
-            contype=_ROVER_BITS[0],
-            conaffinity=_ROVER_BITS[1],
-            group=_COLLIDER_GROUP,
-            rgba=[0.3, 0.3, 0.3, 0.3],
-        )
-        body.add_geom(
-            name=f"wheel_{wheel}_visual",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[params.wheel_radius_m, params.wheel_width_m / 2, 0.0],
-            quat=_Z_TO_Y,
-            material="tyre",
-            contype=0,
-            conaffinity=0,
-            group=_VISUAL_GROUP,
-        )
-        drive = spec.add_actuator(name=f"drive_{wheel}", target=f"wheel_{wheel}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        drive.set_to_velocity(kv=params.velocity_gain_Nms)
-        drive.forcelimited = True
-        drive.forcerange = [-params.max_wheel_torque_Nm, params.max_wheel_torque_Nm]
-        drive.ctrllimited = True
-        drive.ctrlrange = [-params.max_wheel_speed_radps, params.max_wheel_speed_radps]
+    body.add_geom(**_collider(
+        name=f"wheel_{wheel}",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[params.wheel_radius_m, 0.0, 0.0],
+        friction=[params.friction_wheel, 0.005, 0.0001],
+        condim=3,
+    ))
+    body.add_geom(**_visual(name=f"wheel_{wheel}_visual", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                            size=[params.wheel_radius_m, params.wheel_width_m / 2, 0.0], quat=_Z_TO_Y,
+                            material="tyre"))
+
+
+def _add_drive(spec: mujoco.MjSpec, wheel: str, params: RoverParams) -> None:
+    """The wheel's velocity servo with torque and speed limits."""
+    drive = spec.add_actuator(name=f"drive_{wheel}", target=f"wheel_{wheel}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    drive.set_to_velocity(kv=params.velocity_gain_Nms)
+    drive.forcelimited = True
+    drive.forcerange = [-params.max_wheel_torque_Nm, params.max_wheel_torque_Nm]
+    drive.ctrllimited = True
+    drive.ctrlrange = [-params.max_wheel_speed_radps, params.max_wheel_speed_radps]
