@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from rover_sim.controller import ControllerConfig, PurePursuit
+from rover_sim.controller import Command, ControllerConfig, PurePursuit
 from rover_sim.energy import EnergyMeter, EnergyReport
 from rover_sim.route import Route
 from rover_sim.world import RoverWorld
@@ -211,31 +211,17 @@ def drive_leg(
     """
     controller = controller or ControllerConfig()
     limits = limits or LegLimits()
-    model, dt = world.model, world.timestep_s
-    substeps = int(round(1.0 / (controller.control_hz * dt)))
-    if substeps < 1 or not math.isclose(substeps * dt * controller.control_hz, 1.0, rel_tol=1e-9):
-        raise ValueError(
-            f"ControllerConfig.control_hz {controller.control_hz} Hz needs a whole number of "
-            f"{dt} s physics steps per control period; choose e.g. {1.0 / (10 * dt):g} Hz"
-        )
+    substeps = _substeps(controller, world.timestep_s)
     goal = np.asarray(goal_xy_m, dtype=float).copy()
     gx, gy = float(goal[0]), float(goal[1])
-    if waypoints_m is not None and not np.allclose(np.asarray(waypoints_m, dtype=float)[-1], goal):
-        raise ValueError(
-            f"the route's last waypoint {np.asarray(waypoints_m)[-1].tolist()} must be the goal {goal.tolist()}; "
-            "append the goal to the waypoints"
-        )
     pilot = PurePursuit(controller, world.params)
-    recorder = _Recorder(world, data, model)
+    recorder = _Recorder(world, data, world.model)
     left = world.left
     root = world.root_qpos.start
     warnings0 = data.warning[_BADQACC].number
-    x0, x1, y0, y1 = world.terrain.extent_m
-    guard = limits.map_guard_m
-    floor = float(world.terrain.heights_m.min()) - 1.0
+    bounds = _Bounds(world, limits)
     x, y, z, yaw, tilt = _pose(data.qpos, root)
-    via = np.empty((0, 2)) if waypoints_m is None else np.asarray(waypoints_m, dtype=float)[:-1]
-    route = Route(np.vstack([[x, y], via, goal]))
+    route = _route((x, y), goal, waypoints_m)
     t0 = data.time
     time_limit = limits.time_limit_s(route.length)
     samples: list[tuple[float, float, float, float, float]] = [(0.0, x, y, z, yaw)]
@@ -243,19 +229,17 @@ def drive_leg(
     brake_radius = _BRAKE_FRACTION * controller.arrive_tolerance_m
     final_stretch = controller.lookahead_m + controller.arrive_tolerance_m
     settle_periods = max(1, int(round(limits.settle_s * controller.control_hz)))
-    remaining = best_remaining = route.length
-    best_alpha = math.inf
-    last_progress = 0.0
+    watchdog = _Watchdog(limits, route.length)
     turning = False
     reason = ""
     while not reason:
         elapsed = data.time - t0
         distance = math.hypot(gx - x, gy - y)
-        if not (x0 + guard <= x <= x1 - guard and y0 + guard <= y <= y1 - guard) or z < floor:
+        if bounds.left(x, y, z):
             reason = "off_map"
         elif tilt > max_tilt:
             reason = "tilt"
-        elif distance <= brake_radius and remaining <= final_stretch:
+        elif distance <= brake_radius and watchdog.remaining <= final_stretch:
             _brake(recorder, world, data, substeps, settle_periods, limits.rest_speed_mps, samples, t0)
             x, y, z, yaw, tilt = _pose(data.qpos, root)
             if math.hypot(gx - x, gy - y) <= controller.arrive_tolerance_m:
@@ -264,14 +248,8 @@ def drive_leg(
             reason = "timeout"
         else:
             command = pilot.command(np.array([x, y]), yaw, route, turning)
-            if command.turning and not turning:
-                best_alpha = abs(command.alpha_rad)
-            turning, remaining = command.turning, command.remaining_m
-            if remaining < best_remaining - limits.progress_m:
-                best_remaining, last_progress = remaining, elapsed
-            elif turning and abs(command.alpha_rad) < best_alpha - limits.progress_rad:
-                best_alpha, last_progress = abs(command.alpha_rad), elapsed
-            if elapsed - last_progress > limits.progress_window_s:
+            turning = command.turning
+            if watchdog.stuck(command, elapsed):
                 reason = "stuck"
                 continue
             wheel_left, wheel_right = pilot.wheel_speeds(command)
@@ -282,7 +260,74 @@ def drive_leg(
     if reason != "arrived":
         _brake(recorder, world, data, substeps, settle_periods, limits.rest_speed_mps, samples, t0)
     check_finite(world, data, warnings0)
-    meter = EnergyMeter(world.params, dt)
+    return _result(world, recorder, reason, goal, samples, float(data.time - t0))
+
+
+def _substeps(controller: ControllerConfig, dt: float) -> int:
+    """Physics steps per control period; the period must be a whole number of them."""
+    substeps = int(round(1.0 / (controller.control_hz * dt)))
+    if substeps < 1 or not math.isclose(substeps * dt * controller.control_hz, 1.0, rel_tol=1e-9):
+        raise ValueError(
+            f"ControllerConfig.control_hz {controller.control_hz} Hz needs a whole number of "
+            f"{dt} s physics steps per control period; choose e.g. {1.0 / (10 * dt):g} Hz"
+        )
+    return substeps
+
+
+def _route(start: tuple[float, float], goal: np.ndarray, waypoints_m: np.ndarray | None) -> Route:
+    """The path to follow: straight to `goal`, or along `waypoints_m` (which must end there)."""
+    if waypoints_m is not None and not np.allclose(np.asarray(waypoints_m, dtype=float)[-1], goal):
+        raise ValueError(
+            f"the route's last waypoint {np.asarray(waypoints_m)[-1].tolist()} must be the goal {goal.tolist()}; "
+            "append the goal to the waypoints"
+        )
+    via = np.empty((0, 2)) if waypoints_m is None else np.asarray(waypoints_m, dtype=float)[:-1]
+    return Route(np.vstack([[start[0], start[1]], via, goal]))
+
+
+class _Bounds:
+    """Where a leg ends as ``off_map``: within `map_guard_m` of the heightfield's edge, or 1 m
+    below its lowest point (fallen through)."""
+
+    def __init__(self, world: RoverWorld, limits: LegLimits) -> None:
+        x0, x1, y0, y1 = world.terrain.extent_m
+        guard = limits.map_guard_m
+        self._box = (x0 + guard, x1 - guard, y0 + guard, y1 - guard)
+        self._floor = float(world.terrain.heights_m.min()) - 1.0
+
+    def left(self, x: float, y: float, z: float) -> bool:
+        lo_x, hi_x, lo_y, hi_y = self._box
+        return not (lo_x <= x <= hi_x and lo_y <= y <= hi_y) or z < self._floor
+
+
+class _Watchdog:
+    """Stuck detection: progress is route length gained, or (while turning in place) heading
+    error lost; a leg without either for `progress_window_s` is stuck."""
+
+    def __init__(self, limits: LegLimits, length_m: float) -> None:
+        self._limits = limits
+        self.remaining = self._best_remaining = length_m
+        self._best_alpha = math.inf
+        self._last_progress = 0.0
+        self._turning = False
+
+    def stuck(self, command: Command, elapsed: float) -> bool:
+        """Record `command`'s progress at `elapsed` seconds into the leg; whether the leg is stuck."""
+        limits = self._limits
+        if command.turning and not self._turning:
+            self._best_alpha = abs(command.alpha_rad)
+        self._turning, self.remaining = command.turning, command.remaining_m
+        if self.remaining < self._best_remaining - limits.progress_m:
+            self._best_remaining, self._last_progress = self.remaining, elapsed
+        elif self._turning and abs(command.alpha_rad) < self._best_alpha - limits.progress_rad:
+            self._best_alpha, self._last_progress = abs(command.alpha_rad), elapsed
+        return elapsed - self._last_progress > limits.progress_window_s
+
+
+def _result(world: RoverWorld, recorder: _Recorder, reason: str, goal: np.ndarray,
+            samples: list[tuple[float, float, float, float, float]], duration_s: float) -> LegResult:
+    """The leg's outcome, trajectory and metered energy."""
+    meter = EnergyMeter(world.params, world.timestep_s)
     meter.add_block(recorder.torques[: recorder.count], recorder.speeds[: recorder.count])
     trajectory = np.array(samples)
     return LegResult(
@@ -292,7 +337,7 @@ def drive_leg(
         times_s=trajectory[:, 0],
         positions_m=trajectory[:, 1:4],
         yaw_rad=trajectory[:, 4],
-        duration_s=float(data.time - t0),
+        duration_s=duration_s,
         energy=meter.report(),
     )
 
