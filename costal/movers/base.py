@@ -1,6 +1,6 @@
 """The `Mover` seam: how the agent gets from one sample point to the next, and what it cost.
 
-A mover is bound to one surface. `move(run_id, start_xy, goal_xy)` returns a `Leg` that reports
+A mover is bound to one surface. `move(slot, start_xy, goal_xy)` returns a `Leg` that reports
 what the move actually cost; `move_many` lets a batch of legs (one per run of a lockstep batch)
 run in parallel where the mover can. Positions are native planar units; costs are metres,
 joules and seconds in the world frame given by the surface's `WorldScale`.
@@ -50,13 +50,14 @@ class Leg:
 
 @dataclass(frozen=True)
 class MoveRequest:
-    """One leg to drive: run `run_id` from `start_xy` to `goal_xy` (native units).
+    """One leg to drive: the run in batch slot `slot` (its position in the batch, an int; not the
+    ``surface/policy/trialNNN`` run id of the records) from `start_xy` to `goal_xy` (native units).
 
     `waypoints`, when given, is a planned `(k, 2)` route whose last point is the goal; the mover
     follows it instead of the straight line.
     """
 
-    run_id: int
+    slot: int
     start_xy: np.ndarray
     goal_xy: np.ndarray
     waypoints: np.ndarray | None = None
@@ -68,7 +69,7 @@ class Mover(Protocol):
 
     name: str
 
-    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg: ...
+    def move(self, slot: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg: ...
 
     def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]: ...
 
@@ -79,8 +80,8 @@ class SequentialMoves(ABC):
     name: str
 
     @abstractmethod
-    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg:
+    def move(self, slot: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg:
         """Drive one leg (see `Mover`)."""
 
     def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]:
-        return [self.move(r.run_id, r.start_xy, r.goal_xy, r.waypoints) for r in requests]
+        return [self.move(r.slot, r.start_xy, r.goal_xy, r.waypoints) for r in requests]

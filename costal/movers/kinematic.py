@@ -44,7 +44,7 @@ class KinematicMover(SequentialMoves):
         self.surface = surface
         self.config = config or KinematicConfig()
 
-    def move(self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg:
+    def move(self, slot: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg:
         scale = self.surface.world_scale
         start = np.asarray(start_xy, dtype=float)
         goal = np.asarray(goal_xy, dtype=float)

@@ -21,7 +21,7 @@ later legs continue from where the previous one stopped (the loop passes that `e
 `start_xy`; a start further than `start_tolerance_m` from the rover is an error, not a teleport).
 After a leg that ends tilted or off the map, the next leg first rescues the rover (respawns it
 upright where it stood, `rover_sim.runs`; a rover that left the usable map is carried back to the
-nearest point safely on it). `reset(run_id)` forgets a run.
+nearest point safely on it). `reset(slot)` forgets a run.
 
 Solver settings come from a named preset (`physics="fast"`, the default, or `"reference"`, the
 settings of every rover result before the fast preset; `rover_sim.world.PHYSICS_PRESETS`), so a
@@ -129,19 +129,19 @@ class RoverMover:
         """Slope distribution of the terrain over the sample grid."""
         return slope_distribution(self.world.terrain)
 
-    def reset(self, run_id: int | None = None) -> None:
-        """Forget run `run_id` (all runs when None): its next leg spawns a new rover."""
-        if run_id is None:
+    def reset(self, slot: int | None = None) -> None:
+        """Forget the run in batch slot `slot` (all runs when None): its next leg spawns a new rover."""
+        if slot is None:
             self._runs.clear()
         else:
-            self._runs.pop(run_id, None)
+            self._runs.pop(slot, None)
 
     def move(
-        self, run_id: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None
+        self, slot: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None
     ) -> Leg:
-        """Drive run `run_id` from `start_xy` to `goal_xy` (native units), along the planned
+        """Drive the run in batch slot `slot` from `start_xy` to `goal_xy` (native units), along the planned
         `(k, 2)` route `waypoints` (last point the goal) when given; see module docstring."""
-        return self.move_many([MoveRequest(run_id, start_xy, goal_xy, waypoints)])[0]
+        return self.move_many([MoveRequest(slot, start_xy, goal_xy, waypoints)])[0]
 
     def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]:
         """Drive one leg for each request; requests must name distinct runs.
@@ -151,7 +151,7 @@ class RoverMover:
                 not end at its goal, or a start far from where that run's rover is.
             SimulationError: the physics diverged (not an ordinary failed leg).
         """
-        ids = [r.run_id for r in requests]
+        ids = [r.slot for r in requests]
         if len(set(ids)) != len(ids):
             raise InputError(
                 f"move_many got run ids {ids}: each run may appear once per call, because a run's "
@@ -167,7 +167,7 @@ class RoverMover:
             raise SimulationError(f"rover on {self.surface.name!r}: {exc}") from exc
         legs = []
         for request, result in zip(requests, results):
-            self._runs[request.run_id] = result
+            self._runs[request.slot] = result
             legs.append(self._to_leg(request, result.legs[0]))
         return legs
 
@@ -199,7 +199,7 @@ class RoverMover:
         route_m = None if request.waypoints is None else self.scale.to_world_xy(_route(request))
         guard = self.drive.limits.map_guard_m + max(self.params.chassis_size_m[0], self.params.track_m)
         waypoints = [] if route_m is None else [("waypoint", p) for p in route_m]
-        previous = self._runs.get(request.run_id)
+        previous = self._runs.get(request.slot)
         checked = [("goal_xy", goal_m), *waypoints] if previous is not None else [("start_xy", start_m), ("goal_xy", goal_m), *waypoints]
         for label, point in checked:
             if not self.world.terrain.contains(point, guard_m=guard):
@@ -219,9 +219,9 @@ class RoverMover:
             return LegJob(goals_m=goal_m[None], routes_m=(route_m,), state=previous.state, spawn_xy_m=inside, rescue=True)
         if not previous.rescue_next and float(np.hypot(*(at - start_m))) > self.start_tolerance_m:
             raise InputError(
-                f"rover run {request.run_id}: the leg starts at {np.round(request.start_xy, 4).tolist()} but the "
+                f"rover run in slot {request.slot}: the leg starts at {np.round(request.start_xy, 4).tolist()} but the "
                 f"rover stopped at {np.round(self.scale.to_native_xy(at), 4).tolist()} (native units); pass the "
-                "previous leg's end_xy as start_xy, or call reset(run_id) to spawn a new rover"
+                "previous leg's end_xy as start_xy, or call reset(slot) to spawn a new rover"
             )
         return LegJob(goals_m=goal_m[None], routes_m=(route_m,), state=previous.state, spawn_xy_m=start_m,
                       rescue=previous.rescue_next)

@@ -81,7 +81,7 @@ def test_same_inputs_same_legs_and_parallel_matches_sequential() -> None:
     for workers in (1, 1, 2):
         with RoverMover(surface, workers=workers) as mover:
             first = mover.move_many(requests)
-            follow = [MoveRequest(r.run_id, leg.end_xy, r.start_xy) for r, leg in zip(requests, first)]
+            follow = [MoveRequest(r.slot, leg.end_xy, r.start_xy) for r, leg in zip(requests, first)]
             legs.append(first + mover.move_many(follow))
     for a, b, c in zip(*legs):
         assert np.array_equal(a.trajectory, b.trajectory) and np.array_equal(a.trajectory, c.trajectory)
@@ -131,7 +131,7 @@ def test_start_far_from_the_rover_is_an_error() -> None:
     mover = RoverMover(surface)
     start = _centre(surface)
     mover.move(1, start, start + [0.2, 0.0])
-    with pytest.raises(InputError, match=r"pass the previous leg's end_xy as start_xy, or call reset\(run_id\)"):
+    with pytest.raises(InputError, match=r"pass the previous leg's end_xy as start_xy, or call reset\(slot\)"):
         mover.move(1, start, start + [0.0, 0.2])
     mover.reset(1)
     assert mover.move(1, start, start + [0.0, 0.2]).ok
