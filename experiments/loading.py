@@ -115,6 +115,18 @@ def campaign_from_mapping(data: dict[str, Any], *, label: str = "campaign", base
         InputError: listing every problem found and the valid keys.
     """
     problems: list[str] = []
+    good = _top_level(data, problems)
+    kwargs: dict[str, Any] = {k: good[k] for k in ("name", "description", "seed", "trials", "chunk_trials", "budget") if k in good}
+    kwargs.update(_name_lists(good, problems))
+    kwargs.update(_tables(good, base_dir, problems))
+    problems.extend(check_values(_checked_values(kwargs)))
+    if problems:
+        raise InputError(f"{label}: {len(problems)} problem(s):\n" + "\n".join(f"  - {p}" for p in problems))
+    return CampaignConfig(**kwargs)
+
+
+def _top_level(data: dict[str, Any], problems: list[str]) -> dict[str, Any]:
+    """The known top-level keys whose values have the right type; the rest become problems."""
     unknown = sorted(set(data) - set(_TOP))
     if unknown:
         problems.append(f"unknown keys {unknown}; valid top-level keys: {', '.join(_TOP)}")
@@ -130,49 +142,62 @@ def campaign_from_mapping(data: dict[str, Any], *, label: str = "campaign", base
             problems.append(f"{key} must be {meaning}, got {type(value).__name__} {value!r}")
         else:
             good[key] = value
-    kwargs: dict[str, Any] = {k: good[k] for k in ("name", "description", "seed", "trials", "chunk_trials", "budget") if k in good}
+    return good
+
+
+def _name_lists(good: dict[str, Any], problems: list[str]) -> dict[str, Any]:
+    """``policies`` and ``compat`` as tuples of strings."""
+    out: dict[str, Any] = {}
     if "policies" in good:
         bad = [p for p in good["policies"] if not isinstance(p, str)]
         if bad:
             problems.append(f"policies must all be strings such as \"constrained:2\", got {bad}")
         else:
-            kwargs["policies"] = tuple(good["policies"])
+            out["policies"] = tuple(good["policies"])
     if "compat" in good:
         if all(isinstance(c, str) for c in good["compat"]):
-            kwargs["compat"] = tuple(good["compat"])
+            out["compat"] = tuple(good["compat"])
         else:
             problems.append(f"compat must be a list of names, got {good['compat']!r}")
+    return out
+
+
+def _tables(good: dict[str, Any], base_dir: Path | None, problems: list[str]) -> dict[str, Any]:
+    """The ``[surfaces]``, ``[mover]``, ``[walk]``, ``[fit]`` and ``[render]`` tables as specs."""
+    out: dict[str, Any] = {}
     if "surfaces" in good:
-        kwargs["surfaces"] = _surfaces(good["surfaces"], base_dir, problems)
+        out["surfaces"] = _surfaces(good["surfaces"], base_dir, problems)
     if "mover" in good:
-        kwargs["mover"] = _mover(good["mover"], problems)
+        out["mover"] = _mover(good["mover"], problems)
     if "walk" in good:
         walk = _typed_table("walk", good["walk"], _WALK_TYPES, problems)
         if walk is not None:
             try:
-                kwargs["walk"] = WalkConfig(**walk)
+                out["walk"] = WalkConfig(**walk)
             except InputError as exc:
                 problems.append(f"[walk]: {exc}")
     if "fit" in good:
         fit = dict(good["fit"])
         preset = fit.pop("preset", "paper")
         try:
-            kwargs["fit"] = FitSpec(preset=preset, overrides=fit)
+            out["fit"] = FitSpec(preset=preset, overrides=fit)
         except InputError as exc:
             problems.append(str(exc))
     if "render" in good:
         render = _typed_table("render", good["render"], _RENDER_TYPES, problems)
         if render is not None:
-            kwargs["render"] = RenderSpec(**render)
+            out["render"] = RenderSpec(**render)
+    return out
+
+
+def _checked_values(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """What `check_values` checks, with surfaces and the mover by name."""
     values = {k: v for k, v in kwargs.items() if k in ("seed", "trials", "chunk_trials", "budget", "policies", "compat", "render")}
     if "surfaces" in kwargs:
         values["surfaces"] = [s.name for s in kwargs["surfaces"]]
     if "mover" in kwargs:
         values["mover"] = kwargs["mover"].name
-    problems.extend(check_values(values))
-    if problems:
-        raise InputError(f"{label}: {len(problems)} problem(s):\n" + "\n".join(f"  - {p}" for p in problems))
-    return CampaignConfig(**kwargs)
+    return values
 
 
 def _surfaces(table: dict[str, Any], base_dir: Path | None, problems: list[str]) -> tuple[SurfaceSpec, ...]:
