@@ -5,20 +5,27 @@ Subcommands: ``run`` (Algorithm 1 for one surface, several policies and trials i
 commands live with the packages that implement them and are loaded when used, so the core
 stays free of their dependencies (see `costal.commands`).
 
-Every `CostalError` becomes a one-line message on stderr and exit status 2; no traceback.
+Every subcommand ends in one of the exit statuses of `costal.errors` (2 bad input, 3 an
+environment fault, 130 Ctrl-C, 143 SIGTERM, ...) with at most one line on stderr and never a
+traceback for a `CostalError`, an `OSError` or a signal. SIGTERM is handled like Ctrl-C: it
+raises `costal.errors.Terminated` in the main thread, so ``finally`` blocks stop worker
+processes and a campaign can be resumed by rerunning the command.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
-from costal.errors import CostalError
+from costal.errors import EXIT_INPUT, CostalError, Terminated, exit_status
 
-EXIT_USAGE = 2
+EXIT_USAGE = EXIT_INPUT
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -29,32 +36,127 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
-    """Parse `argv`, run the chosen handler, and turn `CostalError`s into one-line messages.
+    """Parse `argv`, run the chosen handler, and turn every expected failure into one line.
 
     Shared by ``costal`` and ``python -m experiments`` so both report errors the same way.
     """
     warnings.showwarning = _show_warning
     start = time.perf_counter()
     try:
-        args = parser.parse_args(argv)
-        if not hasattr(args, "handler"):
-            parser.print_help()
-            return EXIT_USAGE
-        code = args.handler(args)
+        with _sigterm_as_interrupt():
+            args = parser.parse_args(argv)
+            if not hasattr(args, "handler"):
+                parser.print_help()
+                return EXIT_USAGE
+            code = args.handler(args)
+    except Terminated as exc:
+        _say("costal: terminated (SIGTERM); workers stopped; rerun the same command to resume a campaign")
+        return exit_status(exc)
+    except KeyboardInterrupt as exc:
+        _say("costal: interrupted; workers stopped; rerun the same command to resume a campaign")
+        return exit_status(exc)
     except CostalError as exc:
-        print(f"costal: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("costal: interrupted; rerun the same command to resume a campaign", file=sys.stderr)
-        return 130
+        _say(f"costal: error: {_one_line(exc)}")
+        return exit_status(exc)
+    except BrokenPipeError:
+        _silence_stdout()  # `costal policies | head -1`: the reader left, nothing to report
+        return 0
+    except OSError as exc:
+        _say(f"costal: error: {_os_message(exc)}")
+        return exit_status(exc)
+    except MemoryError:
+        _say("costal: error: out of memory; use fewer trials, policies or workers, or a machine with more memory")
+        return exit_status(MemoryError())
+    except _model_errors() as exc:
+        _say(f"costal: error: {_one_line(exc)}")
+        return EXIT_USAGE if isinstance(exc, ValueError) else exit_status(exc)
     if code == 0 and getattr(args, "command", None) == "run":
-        print(f"wall time {time.perf_counter() - start:.1f} s")
+        _print(f"wall time {time.perf_counter() - start:.1f} s")
     return int(code or 0)
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM raises `Terminated` in the main thread (like Ctrl-C)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set from the main thread
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        # A second SIGTERM while the first unwinds ends the process at once; workers still
+        # go with it (they die with their parent, see `experiments.executors`).
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        raise Terminated(signum)
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _model_errors() -> tuple[type[BaseException], ...]:
+    """`models` errors that escaped a handler: input problems (2) or numerical failures (4)."""
+    try:
+        from models.errors import ModelError
+    except ImportError:  # pragma: no cover - models is part of this distribution
+        return ()
+    return (ModelError,)
+
+
+def _os_message(exc: OSError) -> str:
+    """One line for a file-system or OS fault, naming the path and what to do."""
+    import errno
+
+    where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+    reason = exc.strerror or _one_line(exc)
+    fixes = {
+        errno.ENOSPC: "free disk space or choose another --out",
+        errno.EDQUOT: "free disk space (quota exceeded) or choose another --out",
+        errno.EACCES: "check the permissions or choose another path",
+        errno.EPERM: "check the permissions or choose another path",
+        errno.EROFS: "the file system is read-only; choose another path",
+        errno.ENAMETOOLONG: "use a shorter path",
+        errno.ELOOP: "a symbolic link loops; fix the link or choose another path",
+        errno.ENOENT: "check that the path exists",
+        errno.ENOTDIR: "a part of the path is a file, not a directory; choose another path",
+        errno.EMFILE: "too many open files; raise the limit (ulimit -n) or use fewer workers",
+        errno.ENOMEM: "out of memory; use fewer trials, policies or workers",
+    }
+    fix = fixes.get(exc.errno or -1, "check the file system and retry")
+    return f"{reason}{where}; {fix}"
+
+
+def _say(line: str) -> None:
+    """One line on stderr, even when stderr is closed or a pipe whose reader left."""
+    try:
+        if sys.stderr is not None:
+            print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+def _print(line: str) -> None:
+    try:
+        print(line, flush=True)
+    except BrokenPipeError:
+        _silence_stdout()
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush does not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
     """Warnings on the command line: one line, no source excerpt."""
-    print(f"costal: warning: {_one_line(message) if isinstance(message, BaseException) else message}", file=sys.stderr)
+    _say(f"costal: warning: {_one_line(message) if isinstance(message, BaseException) else message}")
 
 
 def _one_line(exc: BaseException) -> str:

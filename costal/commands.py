@@ -6,10 +6,12 @@ Handlers import what they need when they run: ``costal surfaces`` does not load 
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 from typing import Any, NoReturn
 
 from costal.errors import CostalError, InputError
+from costal.limits import BUDGET_MAX, RUN_BATCH_MAX, SEED_MAX, THREADS_MAX, whole_arg
 
 DEFAULT_POLICIES = ("constrained:2",)
 
@@ -18,6 +20,8 @@ class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose errors are `InputError`s: one line on the CLI, no usage block."""
 
     def error(self, message: str) -> NoReturn:
+        # "argument --seed: --seed must be ..." (a `costal.limits.whole_arg` message) -> "--seed must be ..."
+        message = re.sub(r"^argument (\S+): \1 ", r"\1 ", message)
         raise InputError(f"{self.prog}: {message}; see `{self.prog} --help`")
 
 
@@ -29,10 +33,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_surface_options(run)
     run.add_argument("--policy", action="append", dest="policies", metavar="SPEC",
                      help="query policy, repeatable: conventional, normalized, constrained:K, ... (default constrained:2)")
-    run.add_argument("--trials", type=int, default=1, help="paired trials per policy (default 1)")
-    run.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    run.add_argument("--trials", type=whole_arg("--trials", 1, RUN_BATCH_MAX), default=1,
+                     help=f"paired trials per policy (default 1; trials x policies <= {RUN_BATCH_MAX})")
+    run.add_argument("--seed", type=whole_arg("--seed", 0, SEED_MAX), default=0,
+                     help="campaign seed, 0 <= seed < 2^63 (default 0)")
     run.add_argument("--out", required=True, help="output directory")
-    run.add_argument("--threads", type=int, default=1,
+    run.add_argument("--threads", type=whole_arg("--threads", 1, THREADS_MAX), default=1,
                      help="torch threads (default 1: small GP factorisations stall on a busy second thread)")
     run.add_argument("--video", metavar="MP4", help="also render a video of the first run (needs a GL backend)")
     run.add_argument("--still", metavar="PNG", help="also render a still of the first run (needs a GL backend)")
@@ -62,7 +68,8 @@ def add_loop_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mover", default="kinematic", help="kinematic (default) or rover")
     parser.add_argument("--fit", default="paper",
                         help="learner fitting preset: paper (default; gpytorch), faithful (the same fit on the fast backend) or fast")
-    parser.add_argument("--budget", type=int, help="active-learning iterations (default: grid points / 4)")
+    parser.add_argument("--budget", type=whole_arg("--budget", 1, BUDGET_MAX),
+                        help="active-learning iterations (default: grid points / 4)")
     parser.add_argument("--compat", action="append", metavar="NAMES",
                         help="reference-script behaviours: scripts, sqrt-horizon, width-score, script-walk, unsampled-rmse, settling")
 
@@ -95,17 +102,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     from costal.summary import format_summary
     from costal.surfaces import get_surface
 
-    if args.trials < 1:
-        raise InputError(f"--trials must be >= 1, got {args.trials}")
-    if args.threads < 1:
-        raise InputError(f"--threads must be >= 1, got {args.threads}")
-    if args.seed < 0:
-        raise InputError(f"--seed must be >= 0, got {args.seed}")
     config = loop_config(args)
     from models import configure_threads
 
-    configure_threads(args.threads)
     policies = list(args.policies or DEFAULT_POLICIES)
+    if args.trials * len(policies) > RUN_BATCH_MAX:
+        raise InputError(
+            f"--trials {args.trials} x {len(policies)} policies = {args.trials * len(policies)} runs; `costal run` "
+            f"holds at most {RUN_BATCH_MAX} in one batch: use fewer, or `costal campaign` for more"
+        )
+    configure_threads(args.threads)
     for spec in policies:
         make_policy(spec, config.compat)  # validate every spec before any work
     surface = get_surface(args.surface, **surface_options(args))

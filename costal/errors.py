@@ -1,22 +1,54 @@
-"""The project's exception hierarchy.
+"""The project's exception hierarchy and the exit status each kind of failure gets.
 
 Every error raised at a public boundary says what was expected, what arrived, and how to fix it.
-The CLI turns any `CostalError` into a one-line message and a non-zero exit status.
+The CLI (`costal.cli.run_command`) turns each into one line on stderr and an exit status:
+
+| status | meaning |
+|---|---|
+| 0 | success |
+| 1 | the command ran but some runs failed (or ``costal doctor`` found something missing) |
+| 2 | bad input: a name, number, option, file or data set (`InputError`, `DataError`) |
+| 3 | an environment fault: the file system, permissions, disk space, memory, an unreachable scheduler (`EnvironmentFault`, any `OSError`) |
+| 4 | a computation failed after every recovery attempt (`FitError`, `SimulationError`) |
+| 130 | interrupted by SIGINT (Ctrl-C) |
+| 143 | terminated by SIGTERM (handled like Ctrl-C: workers stopped, one line, resumable) |
 """
 
 from __future__ import annotations
+
+import signal
+
+EXIT_OK = 0
+EXIT_FAILED_RUNS = 1
+EXIT_INPUT = 2
+EXIT_ENVIRONMENT = 3
+EXIT_COMPUTATION = 4
+EXIT_SIGINT = 128 + signal.SIGINT
+EXIT_SIGTERM = 128 + signal.SIGTERM
 
 
 class CostalError(Exception):
     """Base class of every error this project raises on purpose."""
 
+    exit_status = EXIT_COMPUTATION
+
 
 class InputError(CostalError, ValueError):
     """A user-supplied name, number, file or option is invalid."""
 
+    exit_status = EXIT_INPUT
+
 
 class DataError(InputError):
     """A data file is missing, unreadable, or holds values that cannot be used."""
+
+
+class EnvironmentFault(CostalError, RuntimeError):
+    """The machine, not the input, is at fault: a file system, permission, disk, memory or
+    network problem (e.g. a Dask scheduler that cannot be reached). Rerunning after fixing the
+    environment succeeds with the same input."""
+
+    exit_status = EXIT_ENVIRONMENT
 
 
 class FitError(CostalError, RuntimeError):
@@ -25,3 +57,27 @@ class FitError(CostalError, RuntimeError):
 
 class SimulationError(CostalError, RuntimeError):
     """The physics simulation failed in a way that is not an ordinary stuck leg."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: unwinds like Ctrl-C (``finally`` blocks run, workers are stopped).
+
+    A `KeyboardInterrupt` subclass so that every handler written for Ctrl-C also handles it.
+    """
+
+    def __init__(self, signum: int = signal.SIGTERM) -> None:
+        super().__init__(f"terminated by signal {signum}")
+        self.signum = signum
+
+
+def exit_status(exc: BaseException) -> int:
+    """The CLI exit status for `exc` (see the module docstring's table)."""
+    if isinstance(exc, Terminated):
+        return 128 + exc.signum
+    if isinstance(exc, KeyboardInterrupt):
+        return EXIT_SIGINT
+    if isinstance(exc, CostalError):
+        return exc.exit_status
+    if isinstance(exc, (OSError, MemoryError)):
+        return EXIT_ENVIRONMENT
+    return EXIT_COMPUTATION

@@ -27,6 +27,7 @@ from costal.compat import Compat
 from costal.costs import CostModel, RoutePlanning, TerrainEnergyCost, make_cost_model
 from costal.errors import CostalError, InputError
 from costal.initialisation import WalkConfig, initial_walk
+from costal.limits import BUDGET_MAX, TRIAL_MAX, check_whole, whole_problem
 from costal.metrics import run_metrics
 from costal.movers.base import Leg, MoveRequest, Mover
 from costal.policies import CandidateView, QueryPolicy, make_policy
@@ -53,8 +54,14 @@ class LoopConfig:
     fit: FitConfig = PAPER
 
     def __post_init__(self) -> None:
-        if self.budget is not None and (not isinstance(self.budget, int) or isinstance(self.budget, bool) or self.budget < 1):
-            raise InputError(f"budget must be a positive whole number of iterations, got {self.budget!r}")
+        if self.budget is not None:
+            problem = whole_problem(self.budget, name="budget", low=1, high=BUDGET_MAX)
+            if problem:
+                raise InputError(f"{problem} iterations (or None for the surface's N / 4)")
+            object.__setattr__(self, "budget", int(self.budget))
+        for name, kind in (("walk", WalkConfig), ("compat", Compat), ("fit", FitConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise InputError(f"LoopConfig {name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
         if self.compat.script_walk and not self.walk.script_walk:
             object.__setattr__(self, "walk", WalkConfig(steps=self.walk.steps, radius_dx=self.walk.radius_dx, script_walk=True))
 
@@ -62,6 +69,17 @@ class LoopConfig:
         """The iteration budget on `surface`, checked against the grid size."""
         budget = self.budget if self.budget is not None else surface.budget
         room = surface.size - (self.walk.steps + 1)
+        if room < 1:
+            raise InputError(
+                f"surface {surface.name!r} has {surface.size} grid points, too few for the initial walk's "
+                f"{self.walk.steps + 1} samples and one iteration; use a grid of at least {self.walk.steps + 2} "
+                f"points or fewer walk steps"
+            )
+        if budget < 1:
+            raise InputError(
+                f"surface {surface.name!r} has {surface.size} grid points, so its default budget N / 4 is 0; "
+                f"give a budget from 1 to {room}"
+            )
         if budget > room:
             raise InputError(
                 f"budget {budget} is larger than the {room} grid points left after initialisation on "
@@ -76,6 +94,11 @@ class RunSpec:
 
     policy: str
     trial: int
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.policy, str) or not self.policy.strip():
+            raise InputError(f"RunSpec policy must be a policy spec such as 'constrained:2', got {self.policy!r}")
+        object.__setattr__(self, "trial", check_whole(self.trial, name="RunSpec trial", low=0, high=TRIAL_MAX))
 
     def run_id(self, surface: str) -> str:
         return f"{surface}/{self.policy}/trial{self.trial:03d}"

@@ -75,14 +75,13 @@ def _whole_numbers(args: argparse.Namespace) -> None:
     Raises:
         InputError: a flag's value is not a whole number.
     """
+    from costal.limits import to_int
+
     for name in _WHOLE_FLAGS:
         text = getattr(args, name, None)
         if text is None or isinstance(text, int):
             continue
-        try:
-            setattr(args, name, int(text))
-        except ValueError:
-            raise InputError(f"--{name} must be a whole number, got {text!r}") from None
+        setattr(args, name, to_int(text, name=f"--{name}"))
 
 
 def _split(text: str | None) -> list[str] | None:
@@ -115,16 +114,26 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     from experiments.campaign import run_campaign
     from experiments.executors import make_executor
 
+    from costal.limits import WORKERS_MAX
+
     _whole_numbers(args)
-    if args.workers is not None and args.workers < 0:
-        raise InputError(f"--workers must be >= 0 (0 runs in this process), got {args.workers}")
+    if args.workers is not None and not 0 <= args.workers <= WORKERS_MAX:
+        raise InputError(f"--workers must be >= 0 and <= {WORKERS_MAX} (0 runs in this process), got {args.workers}")
     config = load_from_args(args)
     if args.no_render and config.render is not None:
         config = replace(config, render=None)
     if args.dry_run:
         return _dry_run(config, Path(args.out))
     executor = make_executor(workers=args.workers, scheduler=args.scheduler)
-    summary = run_campaign(config, args.out, executor=executor, force=args.force, progress=not args.no_progress)
+    connect = getattr(executor, "connect", None)
+    if connect is not None:
+        connect()  # an unreachable scheduler fails now, before the campaign directory is written
+    try:
+        summary = run_campaign(config, args.out, executor=executor, force=args.force, progress=not args.no_progress)
+    finally:
+        close = getattr(executor, "close", None)
+        if close is not None:
+            close()
     print(f"{summary.out}: {summary.ok + summary.failed}/{summary.total} runs stored "
           f"({summary.ran} run now, {summary.skipped} already stored), {summary.failed} failed, "
           f"{summary.errors} lost to unit errors; {summary.wall_s:.1f} s")

@@ -22,6 +22,7 @@ from typing import Any
 
 from costal.errors import InputError
 from costal.initialisation import WalkConfig
+from costal.limits import BUDGET_MAX, CAMPAIGN_RUNS_MAX, SEED_MAX, TRIALS_MAX, is_whole, whole_problem
 
 DEFAULT_CHUNK_TRIALS = 2
 """Trials per work unit when a campaign does not say: 2 trials x 8 policies = 16 runs a batch."""
@@ -36,7 +37,7 @@ def slug(text: str) -> str:
 
 
 def _is_int(value: object) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
+    return is_whole(value)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -143,12 +144,16 @@ def check_values(values: Mapping[str, Any]) -> list[str]:
     from costal.policies import make_policy
 
     problems: list[str] = []
-    for name, low in (("seed", 0), ("trials", 1), ("chunk_trials", 1)):
-        if name in values and (not _is_int(values[name]) or values[name] < low):
-            problems.append(f"{name} must be a whole number >= {low}, got {values[name]!r}")
+    for name, low, high in (("seed", 0, SEED_MAX), ("trials", 1, TRIALS_MAX), ("chunk_trials", 1, TRIALS_MAX)):
+        if name in values:
+            problem = whole_problem(values[name], name=name, low=low, high=high)
+            if problem:
+                problems.append(problem)
     budget = values.get("budget")
-    if budget is not None and (not _is_int(budget) or budget < 1):
-        problems.append(f"budget must be a whole number >= 1 (or left out for N / 4), got {budget!r}")
+    if budget is not None:
+        problem = whole_problem(budget, name="budget", low=1, high=BUDGET_MAX)
+        if problem:
+            problems.append(f"{problem} (or leave it out for N / 4)")
     names = list(values.get("surfaces", ()))
     if "surfaces" in values and not names:
         problems.append("at least one surface is needed, e.g. [surfaces.townsend]")
@@ -162,6 +167,12 @@ def check_values(values: Mapping[str, Any]) -> list[str]:
     slugs = [slug(p) for p in policies]
     for dup in sorted({s for s in slugs if slugs.count(s) > 1}):
         problems.append(f"policies {[p for p in policies if slug(p) == dup]} would share the file name {dup!r}")
+    trials = values.get("trials")
+    runs = len(names) * len(policies) * trials if _is_int(trials) and trials <= TRIALS_MAX else 0
+    if runs > CAMPAIGN_RUNS_MAX:
+        problems.append(f"{len(names)} surface(s) x {len(policies)} policies x {trials} trials = "
+                        f"{runs} runs, more than the {CAMPAIGN_RUNS_MAX} a campaign may "
+                        "hold; split it into several campaigns")
     compat = Compat()
     try:
         compat = Compat.parse(list(values.get("compat", ())))

@@ -1,11 +1,11 @@
 """Executors: where work units run. Each yields `(task, outcome)` pairs as units finish.
 
 - `InlineExecutor`: in this process, one unit after another (debugging; ``--workers 0``).
-- `LocalExecutor`: a pool of `workers` local processes started with the ``spawn`` context, each
-  limited to one torch thread (`experiments.units.limit_threads`), so 2 workers fill 2 cores.
-  A worker process that dies (killed, out of memory) breaks the pool: the pool is restarted and
-  the units that were in flight are retried up to `max_retries` times before they are reported
-  as failed.
+- `LocalExecutor`: `workers` local processes started with the ``spawn`` context, each limited to
+  one torch thread (`experiments.units.limit_threads`), so 2 workers fill 2 cores. Workers die
+  with this process (also on SIGKILL) and ignore Ctrl-C (`experiments.workers`). A worker that
+  dies (killed, out of memory) costs only the unit it was running: that unit goes to a fresh
+  worker, up to `max_retries` times, and every other unit keeps going.
 - `DaskExecutor`: a Dask distributed cluster at a scheduler address (``--scheduler``) or a
   `distributed` cluster / client object. Units are submitted with ``pure=False``. A worker that
   dies (killed, out of memory, its node preempted) is handled twice over: the scheduler
@@ -27,18 +27,26 @@
   client, which alone writes the store, so workers need no shared file system.
 
 Outcomes are results or exceptions, never raised: the campaign records a failed unit and goes on.
+An executor may also have ``connect()`` (reach what it needs, e.g. the scheduler, before anything
+is written; ``costal campaign`` calls it first) and ``close()``.
 """
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
-from costal.errors import InputError
+from costal.errors import EnvironmentFault, InputError
+from costal.limits import WORKERS_MAX, whole_problem
+from experiments.workers import WorkerDied, WorkerPool
+
+CONNECT_TIMEOUT_S = 10.0
+"""Seconds `DaskExecutor.connect` waits for a scheduler to answer."""
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -71,51 +79,80 @@ class InlineExecutor:
 
 
 class LocalExecutor:
-    """A spawn-context process pool of `workers` one-thread processes.
+    """A pool of `workers` spawn-context, one-thread processes that die with this process.
+
+    Each unit goes to one worker at a time. When a worker dies, only the unit it was running is
+    charged an attempt and handed to a fresh worker (up to `max_retries` retries); units queued
+    or running elsewhere are untouched and keep going. A unit that raises is returned as its
+    exception, never retried. Workers ignore SIGINT and die with this process (see
+    `experiments.workers`); on Ctrl-C, SIGTERM or an early stop of the iteration they are
+    terminated, so none is left behind.
 
     Args:
-        workers: processes, >= 1.
+        workers: processes, 1..`costal.limits.WORKERS_MAX`.
         max_retries: how often a unit whose process died is resubmitted.
         initializer: run once in each new process (default: `limit_threads`).
     """
 
     name = "local"
 
-    def __init__(self, workers: int, *, max_retries: int = 1, initializer: Callable[[], None] | None = None) -> None:
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise InputError(f"--workers must be a whole number >= 1 (0 runs in-process), got {workers!r}")
+    def __init__(self, workers: int, *, max_retries: int = 2, initializer: Callable[[], None] | None = None) -> None:
+        problem = whole_problem(workers, name="--workers", low=1, high=WORKERS_MAX)
+        if problem:
+            raise InputError(f"{problem} (0 runs in-process)")
+        if whole_problem(max_retries, name="max_retries", low=0, high=100):
+            raise InputError(whole_problem(max_retries, name="max_retries", low=0, high=100))
         from experiments.units import limit_threads
 
-        self.workers = workers
-        self.max_retries = max_retries
+        self.workers = int(workers)
+        self.max_retries = int(max_retries)
         self.initializer = initializer or limit_threads
 
     def describe(self) -> str:
         return f"{self.workers} local worker process(es), 1 thread each"
 
     def run(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[T, R | BaseException]]:
-        pending = dict(enumerate(tasks))
-        attempts = dict.fromkeys(pending, 0)
-        while pending:
-            pool = ProcessPoolExecutor(max_workers=min(self.workers, len(pending)),
-                                       mp_context=multiprocessing.get_context("spawn"), initializer=self.initializer)
-            try:
-                futures: dict[Future[R], int] = {pool.submit(fn, task): i for i, task in pending.items()}
-                for future in as_completed(futures):
-                    i = futures[future]
-                    try:
-                        outcome: Any = future.result()
-                    except BrokenProcessPool as exc:
-                        attempts[i] += 1
-                        if attempts[i] <= self.max_retries:
-                            continue  # resubmitted to a fresh pool below
-                        outcome = exc
-                    except Exception as exc:
-                        outcome = exc
-                    task = pending.pop(i)
-                    yield task, outcome
-            finally:
-                pool.shutdown(wait=True, cancel_futures=True)
+        pool = WorkerPool(self.workers, self.initializer)
+        queue: deque[tuple[int, T]] = deque(enumerate(tasks))
+        deaths: dict[int, int] = {}
+        finished = False
+        try:
+            while queue or pool.busy:
+                pool.fill(len(queue) + len(pool.busy))
+                for worker in pool.idle():
+                    if not queue:
+                        break
+                    index, task = queue.popleft()
+                    problem = worker.assign(index, task, fn)
+                    if problem is not None:
+                        worker.take()
+                        yield task, problem
+                for worker, event, payload in pool.wait():
+                    if event == "init-error":
+                        # Every new worker would fail the same way: fail all the remaining units.
+                        lost = [w.take() for w in pool.busy] + list(queue)
+                        queue.clear()
+                        pool.stop(graceful=False)
+                        for _, task in lost:
+                            yield task, payload
+                        break
+                    item = worker.take()
+                    if item is None:
+                        continue  # a death before the worker was given a unit: a fresh one starts
+                    if event != "died":
+                        yield item[1], payload
+                        continue
+                    deaths[item[0]] = deaths.get(item[0], 0) + 1
+                    if deaths[item[0]] <= self.max_retries:
+                        queue.appendleft(item)  # only this unit is charged; the others run on
+                        continue
+                    yield item[1], WorkerDied(
+                        f"the worker process running this unit died {deaths[item[0]]} time(s), last {payload}; "
+                        "if it ran out of memory use fewer --workers, then rerun the same command"
+                    )
+            finished = True
+        finally:
+            pool.stop(graceful=finished)
 
 
 class DaskExecutor:
@@ -132,25 +169,72 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, scheduler: Any, *, retries: int = 0, max_resubmits: int = 1) -> None:
+    def __init__(self, scheduler: Any, *, retries: int = 0, max_resubmits: int = 1,
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+        if isinstance(scheduler, str) and not scheduler.strip():
+            raise InputError("--scheduler needs an address (tcp://HOST:8786) or a scheduler file (.json)")
         self.scheduler = scheduler
         self.retries = retries
         self.max_resubmits = max_resubmits
+        self.connect_timeout_s = connect_timeout_s
+        self._held: tuple[Any, bool] | None = None
+
+    def connect(self) -> None:
+        """Reach the scheduler now, within `connect_timeout_s`, and keep the client for `run`.
+
+        Call it before writing anything (``costal campaign`` does), so a wrong address fails at
+        once with one line instead of after the campaign directory was set up.
+
+        Raises:
+            InputError: a missing or malformed scheduler file, or a malformed address.
+            EnvironmentFault: nothing answers at the address within the timeout.
+        """
+        if self._held is None:
+            self._held = self._client()
+
+    def close(self) -> None:
+        """Close the client `connect` opened (a client or cluster passed in is left open)."""
+        held, self._held = self._held, None
+        if held is not None and held[1]:
+            held[0].close()
 
     def _client(self) -> tuple[Any, bool]:
         from distributed import Client
 
         if isinstance(self.scheduler, Client):
             return self.scheduler, False
+        address = self._address() if isinstance(self.scheduler, (str, os.PathLike)) else self.scheduler
         try:
-            if isinstance(self.scheduler, str) and self.scheduler.endswith(".json"):
-                return Client(scheduler_file=self.scheduler), True
-            return Client(self.scheduler), True
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(
-                f"cannot reach a Dask scheduler at {self.scheduler!r} ({exc}); start one (`dask scheduler`, "
-                "or dask-jobqueue on Slurm/PBS) and pass its address, e.g. --scheduler tcp://HOST:8786"
+            return Client(address, timeout=self.connect_timeout_s, set_as_default=False), True
+        except (ValueError, TypeError) as exc:
+            raise InputError(f"--scheduler {self.scheduler!r} is not a Dask scheduler address ({_one_line(exc)}); "
+                             "pass tcp://HOST:PORT or a scheduler file (.json)") from None
+        except (OSError, TimeoutError) as exc:
+            raise EnvironmentFault(
+                f"cannot reach a Dask scheduler at {address!r} within {self.connect_timeout_s:g} s ({_one_line(exc)}); "
+                "start one (`dask scheduler`, or dask-jobqueue on Slurm/PBS) or check the address and the network"
             ) from None
+
+    def _address(self) -> str:
+        """The address itself, or the one a scheduler file (``*.json``, or an existing file) holds."""
+        text = os.fspath(self.scheduler).strip()
+        path = Path(text).expanduser()
+        if "://" in text or not (text.endswith(".json") or path.is_file()):
+            return text
+        if not path.is_file():
+            raise InputError(
+                f"no Dask scheduler file at {path}; start the scheduler first (`dask scheduler --scheduler-file {path}`) "
+                "or pass its address, e.g. --scheduler tcp://HOST:8786"
+            )
+        try:
+            address = json.loads(path.read_text("utf-8")).get("address")
+        except (OSError, UnicodeDecodeError, ValueError, AttributeError) as exc:
+            raise InputError(f"{path} is not a Dask scheduler file ({_one_line(exc)}); pass the file "
+                             "`dask scheduler --scheduler-file` wrote, or the address") from None
+        if not isinstance(address, str) or not address:
+            raise InputError(f"the scheduler file {path} names no address; pass the file `dask scheduler "
+                             "--scheduler-file` wrote, or the address")
+        return address
 
     def describe(self) -> str:
         return f"Dask cluster at {getattr(self.scheduler, 'scheduler_address', self.scheduler)}"
@@ -159,7 +243,8 @@ class DaskExecutor:
         from distributed import KilledWorker
         from distributed import as_completed as dask_completed
 
-        client, owned = self._client()
+        client, owned = self._held or self._client()
+        self._held = None
         futures: dict[Any, tuple[T, int]] = {}
         try:
             for task in tasks:
@@ -185,6 +270,10 @@ class DaskExecutor:
                 future.cancel()
             if owned:
                 client.close()
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def usable_cores() -> int:

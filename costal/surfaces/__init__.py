@@ -8,11 +8,12 @@ surfaces without editing the package: `register_surface(name, factory)` from Pyt
 from __future__ import annotations
 
 import importlib
+import re
 from collections.abc import Callable
 from importlib.metadata import entry_points
 from typing import Any
 
-from costal.errors import InputError
+from costal.errors import CostalError, InputError
 from costal.registry import Registry
 from costal.surfaces.analytic import build_parabola, build_townsend, surface_from_function
 from costal.surfaces.base import Surface, square_grid
@@ -40,32 +41,64 @@ def get_surface(name: str, **options: Any) -> Surface:
 
     Options are passed to the factory (e.g. ``lamp=``, ``dem=`` for ``lunar``); options that are
     None are left out. Rasters are cached per process (`costal.geotiff.read_raster`).
+
+    Raises:
+        InputError: an unknown name, a malformed or unimportable spec, options the factory does
+            not take, or a factory that fails or returns something other than a `Surface`.
     """
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(f"a surface name must be a non-empty string, got {name!r}; choose one of: {', '.join(SURFACES.names())}")
     options = {k: v for k, v in options.items() if v is not None}
     if ":" in name and name not in SURFACES:
         return _from_spec(name, options)
     if name not in SURFACES:
         _load_entry_points()
     factory = SURFACES.get(name).factory
+    return _build(name, factory, options)
+
+
+def _build(label: str, factory: Callable[..., Any], options: dict[str, Any]) -> Surface:
+    """Call a surface factory; its failures become `InputError`s naming the surface."""
     try:
-        return factory(**options)
+        surface = factory(**options)
+    except CostalError:
+        raise
     except TypeError as exc:
-        raise InputError(f"surface {name!r} does not accept options {options}: {exc}") from exc
+        raise InputError(f"surface {label!r} does not accept options {options}: {exc}") from exc
+    except (ValueError, ArithmeticError, LookupError, AttributeError) as exc:
+        raise InputError(f"surface {label!r} with options {options} failed: {type(exc).__name__}: {exc}") from exc
+    if not isinstance(surface, Surface):
+        raise InputError(f"surface {label!r} returned {type(surface).__name__}, expected a costal Surface")
+    return surface
+
+
+_SPEC = re.compile(r"^(?P<module>[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*):(?P<attr>[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*)$")
 
 
 def _from_spec(spec: str, options: dict[str, Any]) -> Surface:
-    module_name, _, attr = spec.partition(":")
-    try:
-        factory = getattr(importlib.import_module(module_name), attr)
-    except (ImportError, AttributeError) as exc:
+    match = _SPEC.match(spec.strip())
+    if match is None:
         raise InputError(
-            f"surface spec {spec!r}: cannot import {attr!r} from module {module_name!r} ({exc}); "
-            f"use a registered name ({', '.join(SURFACES.names())}) or an importable module:callable"
+            f"surface spec {spec!r} is not of the form package.module:factory (an absolute module path, a colon, "
+            f"a callable name); use a registered name ({', '.join(SURFACES.names())}) or e.g. mypackage.surfaces:build"
+        )
+    module_name, attr = match["module"], match["attr"]
+    try:
+        factory: Any = importlib.import_module(module_name)
+        for part in attr.split("."):
+            factory = getattr(factory, part)
+    except ImportError as exc:
+        raise InputError(
+            f"surface spec {spec!r}: cannot import module {module_name!r} ({exc}); check the name and that it is "
+            f"installed or on PYTHONPATH, or use a registered name ({', '.join(SURFACES.names())})"
         ) from exc
-    surface = factory(**options)
-    if not isinstance(surface, Surface):
-        raise InputError(f"surface spec {spec!r} returned {type(surface).__name__}, expected a costal Surface")
-    return surface
+    except AttributeError as exc:
+        raise InputError(f"surface spec {spec!r}: module {module_name!r} has no {attr!r} ({exc})") from exc
+    except Exception as exc:  # a user's module that fails while it is imported
+        raise InputError(f"surface spec {spec!r}: importing {module_name!r} raised {type(exc).__name__}: {exc}") from exc
+    if not callable(factory):
+        raise InputError(f"surface spec {spec!r}: {attr!r} is a {type(factory).__name__}, not a callable factory")
+    return _build(spec, factory, options)
 
 
 __all__ = [

@@ -25,6 +25,7 @@ ElevationFn = Callable[[np.ndarray], np.ndarray]
 """`(k, 2)` native planar points -> `(k,)` elevation in native vertical units."""
 
 NOISE_KINDS = ("uniform", "gaussian")
+_MAX_GRID_SIDE = 2_000  # points per side - 1: a 2001 x 2001 grid already holds 4 million candidates
 
 
 def square_grid(lo: float, hi: float, dx: float) -> tuple[np.ndarray, tuple[int, int]]:
@@ -33,6 +34,18 @@ def square_grid(lo: float, hi: float, dx: float) -> tuple[np.ndarray, tuple[int,
     Returns:
         `(N, 2)` points and the grid shape `(n2, n1)`.
     """
+    for label, value in (("lo", lo), ("hi", hi), ("dx", dx)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value):
+            raise InputError(f"grid {label} must be a finite number, got {value!r}")
+    if not dx > 0:
+        raise InputError(f"grid spacing dx must be positive, got {dx}")
+    if not hi > lo:
+        raise InputError(f"grid bounds must satisfy lo < hi, got lo={lo}, hi={hi}")
+    if (hi - lo) / dx > _MAX_GRID_SIDE:
+        raise InputError(
+            f"grid [{lo}, {hi}] with dx={dx} has {(hi - lo) / dx + 1:.3g} points per side; at most "
+            f"{_MAX_GRID_SIDE + 1} are allowed (the exact GP scales with the cube of the samples); use a larger dx"
+        )
     count = int(round((hi - lo) / dx)) + 1
     if count < 2 or not np.isclose(lo + (count - 1) * dx, hi):
         raise InputError(f"grid [{lo}, {hi}] is not a whole number of steps of {dx}")

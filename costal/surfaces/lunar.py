@@ -38,6 +38,10 @@ DATA_SOURCE = (
 _M_PER_KM = 1000.0
 _DEM_MARGIN_KM = 1.0  # spline support beyond the window so the rover may overshoot its edge
 _DEM_MIN_PIXEL_M = 25.0  # decimate finer DEMs: the rover needs ~1 m cells only after scaling
+# Magnitudes no real value reaches: the Moon's relief spans about +-10 km, and float rasters
+# mark nodata with values such as 1e20, 1e30 or -3.4e38 when they forget the GDAL_NODATA tag.
+_DEM_LIMIT_M = 100_000.0
+_TARGET_LIMIT = 1e15
 # A 6 km window drawn at 10 m per km keeps legs short enough to simulate (a 60 m field for a
 # 1 m rover); vertical metres are scaled by the same factor so slopes stay true.
 LUNAR_SCALE = WorldScale(horizontal_m=10.0, vertical_m=0.01)
@@ -54,6 +58,14 @@ def build_lunar(
 ) -> Surface:
     """The paper's 6 km Shoemaker window (see module docstring)."""
     lamp_path, dem_path = _resolve_paths(lamp, dem)
+    # The same `what` as `surface_from_geotiffs` uses: the second read comes from the cache.
+    lamp_raster = read_raster(lamp_path, what="lunar target raster", source_hint=DATA_SOURCE)
+    if lamp_raster.stored_dtype.startswith(("int", "uint")):
+        raise DataError(
+            f"LAMP ratio raster {lamp_path} holds {lamp_raster.stored_dtype} values, but the LAMP off/on-band ratio is "
+            f"a float raster (about 0.3 to 2.5); an integer file is another product (a DEM?): pass the float "
+            f"{LAMP_FILE} as --lamp (or lamp=)"
+        )
     dem_label = "LOLA" if dem_path.name == LOLA_DEM_FILE else f"DEM {dem_path.name}"
     if dem_path.name == STANDIN_DEM_FILE:
         dem_label = "Kaguya-derived stand-in DEM"
@@ -97,10 +109,11 @@ def surface_from_geotiffs(
     Raises:
         DataError: unreadable files, nodata inside the window, or a DEM that does not cover it.
     """
+    if isinstance(half_width_km, bool) or not isinstance(half_width_km, (int, float)) or not (
+            np.isfinite(half_width_km) and half_width_km > 0):
+        raise InputError(f"half_width_km must be a positive number of kilometres, got {half_width_km!r}")
     target_raster = read_raster(target, what=f"{name} target raster", source_hint=DATA_SOURCE)
-    dem_raster = read_raster(dem, what=f"{name} DEM", source_hint=DATA_SOURCE)
-    if half_width_km <= 0:
-        raise InputError(f"half_width_km must be positive, got {half_width_km}")
+    dem_raster = read_raster(dem, what=f"{name} DEM", source_hint=DATA_SOURCE, dem=True)
     row0, col0 = _centre_pixel(target_raster, centre_xy_m)
     half_x = int(round(half_width_km * _M_PER_KM / target_raster.pixel_x))
     half_y = int(round(half_width_km * _M_PER_KM / target_raster.pixel_y))
@@ -114,6 +127,7 @@ def surface_from_geotiffs(
             f"{name}: the window holds {int(np.isnan(window).sum())} non-finite or nodata target pixels; "
             "choose another centre (centre_xy_m) or a smaller half_width_km"
         )
+    _refuse_spikes(f"{name}: the target raster {target_raster.path.name}", window, _TARGET_LIMIT, "")
     xs, ys = target_raster.centres()
     centre = np.array([xs[col0], ys[row0]])
     gx, gy = np.meshgrid(xs[cols], ys[rows])  # row 0 is the northern edge
@@ -139,9 +153,30 @@ def surface_from_geotiffs(
     )
 
 
+def _refuse_spikes(label: str, values: np.ndarray, limit: float, unit: str) -> None:
+    """Raise when `values` hold magnitudes above `limit`: an untagged nodata value, not data."""
+    bad = np.abs(values) > limit
+    if bad.any():
+        worst = float(values[bad][np.argmax(np.abs(values[bad]))])
+        raise DataError(
+            f"{label} holds {int(bad.sum())} value(s) beyond +-{limit:g}{unit} under the window (e.g. {worst:g}): "
+            f"an untagged nodata value? tag it (gdal_edit.py -a_nodata {worst:g} FILE) or fix those pixels"
+        )
+
+
 def _resolve_paths(lamp: str | Path | None, dem: str | Path | None) -> tuple[Path, Path]:
+    for flag, value, expected in (("lamp", lamp, LAMP_FILE), ("dem", dem, f"{LOLA_DEM_FILE} or {STANDIN_DEM_FILE}")):
+        if value is not None and Path(value).expanduser().is_dir():
+            raise DataError(
+                f"--{flag} {value} is a directory; give the GeoTIFF file itself (expected {expected} in it), or set "
+                f"{LUNAR_DIR_ENV}={value} and leave --{flag} out"
+            )
     folder = os.environ.get(LUNAR_DIR_ENV)
-    base = Path(folder).expanduser() if folder else None
+    base = Path(folder).expanduser() if folder and folder.strip() else None
+    if base is not None and (lamp is None or dem is None) and not base.is_dir():
+        state = "is not a directory" if base.exists() else "does not exist"
+        raise DataError(f"{LUNAR_DIR_ENV}={folder} {state}; point it at the folder holding {LAMP_FILE} and a DEM, "
+                        "or pass --lamp/--dem")
     if lamp is None:
         if base is None:
             raise DataError(f"the lunar surface needs the LAMP raster {LAMP_FILE}. {DATA_SOURCE}")
@@ -188,6 +223,7 @@ def _dem_spline(name: str, dem: Raster, centre: np.ndarray, half_km: float):
     block = dem.values[np.ix_(keep_y, keep_x)]
     if np.isnan(block).any():
         raise DataError(f"{name}: the DEM {dem.path.name} has {int(np.isnan(block).sum())} nodata pixels under the window")
+    _refuse_spikes(f"{name}: the DEM {dem.path.name}", block, _DEM_LIMIT_M, " m")
     # RectBivariateSpline wants increasing axes: y falls with row, so flip it.
     spline = RectBivariateSpline(ys[keep_y][::-1] - centre[1], xs[keep_x] - centre[0], block[::-1], kx=3, ky=3)
 

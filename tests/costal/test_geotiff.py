@@ -39,9 +39,11 @@ def test_float_raster_nodata_and_centres(tmp_path):
 
 def test_lola_int16_half_metre_encoding(tmp_path):
     counts = np.array([[-7700, 100], [32767, 0]], dtype=np.int16)
-    raster = read_raster(write_geotiff(tmp_path / "lola.tif", counts, nodata=None), what="DEM")
+    raster = read_raster(write_geotiff(tmp_path / "lola.tif", counts, nodata=None), what="DEM", dem=True)
     assert raster.values[0, 0] == -3850.0 and raster.values[0, 1] == 50.0
     assert np.isnan(raster.values[1, 0])
+    target = read_raster(tmp_path / "lola.tif", what="target raster")  # not a DEM: stored counts, never rescaled
+    assert target.values[0, 0] == -7700.0 and target.values[1, 0] == 32767.0 and target.stored_dtype == "int16"
 
 
 @pytest.mark.parametrize("fill", [np.nan, np.inf, -9999.0])
@@ -106,3 +108,104 @@ def test_lunar_accepts_a_lola_encoded_dem(tmp_path, lunar_dir):
     b = get_surface("lunar")
     assert np.allclose(a.elevation_at(a.points), b.elevation_at(b.points), atol=0.5)
     assert "LOLA" in a.description
+
+
+# -- malformed headers and implausible values: one DataError naming the fix (issue: GeoTIFF faults) --
+
+
+def _tagged(path: Path, data: np.ndarray, *, scale=(PIXEL, PIXEL, 0.0), tie=(0.0, 0.0, 0.0, X0, Y0, 0.0),
+            nodata: str | None = "-9999") -> Path:
+    tags = [(33550, 12, len(scale), tuple(scale), False), (33922, 12, len(tie), tuple(tie), False)]
+    if nodata is not None:
+        tags.append((42113, 2, 0, nodata, False))
+    tifffile.imwrite(path, data, extratags=tags)
+    return path
+
+
+@pytest.mark.parametrize("scale, label", [
+    ((0.0, 0.0, 0.0), "zero"), ((250.0, -250.0, 0.0), "negative"), ((float("nan"), 250.0, 0.0), "nan"), ((250.0,), "short"),
+])
+def test_a_bad_pixel_scale_names_the_fix(tmp_path, scale, label):
+    path = _tagged(tmp_path / f"{label}.tif", smooth_field(4, 4), scale=scale)
+    with pytest.raises(DataError, match=r"ModelPixelScale .* must give a positive, finite pixel size .* gdal_edit.py -tr"):
+        read_raster(path, what="DEM")
+
+
+def test_a_short_or_non_finite_tiepoint_names_the_fix(tmp_path):
+    for i, tie in enumerate([(0.0, 0.0, 0.0, X0), (0.0, 0.0, 0.0, float("inf"), Y0, 0.0)]):
+        path = _tagged(tmp_path / f"tie{i}.tif", smooth_field(4, 4), tie=tie)
+        with pytest.raises(DataError, match=r"ModelTiepoint .* must hold 6 finite numbers"):
+            read_raster(path, what="DEM")
+
+
+@pytest.mark.parametrize("tag", ["abc", "1.2.3", "nodata=-9999"])
+def test_a_garbage_nodata_tag_names_the_fix(tmp_path, tag):
+    path = _tagged(tmp_path / "n.tif", smooth_field(4, 4), nodata=tag)
+    with pytest.raises(DataError, match=rf"its GDAL_NODATA tag '{tag}' is not a number; set it \(gdal_edit.py -a_nodata"):
+        read_raster(path, what="LAMP ratio raster")
+
+
+def test_a_nan_or_empty_nodata_tag_is_accepted(tmp_path):
+    data = smooth_field(4, 4)
+    data[0, 0] = np.nan
+    for i, tag in enumerate(["nan", "", " "]):
+        raster = read_raster(_tagged(tmp_path / f"ok{i}.tif", data, nodata=tag), what="DEM")
+        assert np.isnan(raster.values[0, 0]) and np.isfinite(raster.values[1:, 1:]).all()
+
+
+def test_complex_samples_and_oversized_rasters_are_refused(tmp_path, monkeypatch):
+    from costal import geotiff
+
+    with pytest.raises(DataError, match="holds complex64 samples"):
+        read_raster(_tagged(tmp_path / "c.tif", smooth_field(4, 4).astype(np.complex64)), what="DEM")
+    monkeypatch.setattr(geotiff, "_MAX_PIXELS", 15)
+    with pytest.raises(DataError, match=r"has \(4, 4\) pixels, more than the 15 .* crop it"):
+        read_raster(_tagged(tmp_path / "big.tif", smooth_field(4, 4)), what="DEM")
+
+
+def test_an_int16_lamp_raster_is_refused_not_read_as_half_metres(tmp_path, lunar_dir):
+    lamp = read_raster(lunar_dir / LAMP_FILE, what="LAMP")
+    counts = np.where(np.isnan(lamp.values), -9999, np.round(lamp.values * 1000)).astype(np.int16)
+    path = write_geotiff(tmp_path / "lamp16.tif", counts, x0=lamp.x0, y0=lamp.y0)
+    with pytest.raises(DataError, match=r"holds int16 values, but the LAMP off/on-band ratio is a float raster.*"
+                                        rf"pass the float {LAMP_FILE}"):
+        get_surface("lunar", lamp=str(path))
+
+
+def test_dem_and_target_spikes_are_refused(tmp_path):
+    dem_data = smooth_field() * 100
+    dem_data[20, 20] = 1e30
+    target = write_geotiff(tmp_path / "t.tif", smooth_field())
+    dem = write_geotiff(tmp_path / "d.tif", dem_data)
+    with pytest.raises(DataError, match=r"the DEM d.tif holds 1 value\(s\) beyond \+-100000 m .*e.g. 1e\+30.*"
+                                        r"gdal_edit.py -a_nodata 1e\+30"):
+        surface_from_geotiffs("mine", target=target, dem=dem, half_width_km=2.0)
+    spiky = smooth_field()
+    spiky[20, 20] = -3.4e38
+    target = write_geotiff(tmp_path / "spiky.tif", spiky)
+    with pytest.raises(DataError, match=r"the target raster spiky.tif holds 1 value\(s\) beyond"):
+        surface_from_geotiffs("mine", target=target, dem=write_geotiff(tmp_path / "d2.tif", smooth_field() * 100),
+                              half_width_km=2.0)
+
+
+def test_a_directory_given_as_a_raster_names_the_file_expected(tmp_path, lunar_dir, monkeypatch):
+    with pytest.raises(DataError, match=rf"--lamp {lunar_dir} is a directory; give the GeoTIFF file itself "
+                                        rf"\(expected {LAMP_FILE} in it\), or set COSTAL_LUNAR_DIR={lunar_dir}"):
+        get_surface("lunar", lamp=str(lunar_dir))
+    with pytest.raises(DataError, match=r"--dem .* is a directory"):
+        get_surface("lunar", dem=str(tmp_path))
+    monkeypatch.setenv("COSTAL_LUNAR_DIR", str(lunar_dir / LAMP_FILE))
+    with pytest.raises(DataError, match=r"COSTAL_LUNAR_DIR=.* is not a directory; point it at the folder"):
+        get_surface("lunar")
+    monkeypatch.setenv("COSTAL_LUNAR_DIR", str(tmp_path / "absent"))
+    with pytest.raises(DataError, match=r"COSTAL_LUNAR_DIR=.* does not exist"):
+        get_surface("lunar")
+
+
+@pytest.mark.parametrize("half", [float("nan"), float("inf"), 0.0, -1.0, "3"])
+def test_a_bad_window_half_width_is_an_input_error(tmp_path, half):
+    from costal.errors import InputError
+
+    target = write_geotiff(tmp_path / "t.tif", smooth_field())
+    with pytest.raises(InputError, match="half_width_km must be a positive number of kilometres"):
+        surface_from_geotiffs("mine", target=target, dem=target, half_width_km=half)
