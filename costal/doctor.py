@@ -61,19 +61,40 @@ def check_torch() -> Check:
     return check
 
 
+_VALID_GL = ("egl", "osmesa", "glfw")
+"""`MUJOCO_GL` values for off-screen rendering (MuJoCo accepts a few more spellings on some platforms)."""
+
+
 def check_gl(backend: str | None = None) -> Check:
-    backend = backend or os.environ.get("MUJOCO_GL", "egl")
+    """Create an off-screen GL context in a child process with `MUJOCO_GL` = `backend`.
+
+    A value MuJoCo does not know is reported as such (fix: set a valid value), not blamed on the
+    EGL packages; only a valid backend that fails to start names the packages to install.
+    """
+    backend = backend if backend is not None else os.environ.get("MUJOCO_GL", "egl")
+    label = f"gl ({backend or 'unset'})"
+    if backend.strip().lower() not in _VALID_GL:
+        return Check(label, False, f"MUJOCO_GL={backend!r} is not a GL backend MuJoCo renders off-screen with",
+                     f"set MUJOCO_GL to one of {', '.join(_VALID_GL)} (egl is the default; `unset MUJOCO_GL`)")
     env = dict(os.environ, MUJOCO_GL=backend)
     if backend == "osmesa":
         env.setdefault("PYOPENGL_PLATFORM", "osmesa")
     try:
         out = subprocess.run([sys.executable, "-c", _GL_PROBE], env=env, capture_output=True, text=True, timeout=_GL_TIMEOUT_S)
     except subprocess.TimeoutExpired:
-        return Check(f"gl ({backend})", False, f"no answer in {_GL_TIMEOUT_S} s", _GL_FIX)
+        return Check(label, False, f"no answer in {_GL_TIMEOUT_S} s", _gl_fix(backend))
     if out.returncode == 0 and "ok" in out.stdout:
-        return Check(f"gl ({backend})", True, "off-screen context created")
+        return Check(label, True, "off-screen context created")
     last = (out.stderr.strip().splitlines() or ["unknown failure"])[-1]
-    return Check(f"gl ({backend})", False, last[:200], _GL_FIX)
+    return Check(label, False, last[:200], _gl_fix(backend))
+
+
+def _gl_fix(backend: str) -> str:
+    if backend == "osmesa":
+        return "install OSMesa: sudo apt-get install libosmesa6 (or MUJOCO_GL=egl with the Mesa EGL packages)"
+    if backend == "glfw":
+        return "glfw needs a display; for off-screen rendering use MUJOCO_GL=egl (or osmesa)"
+    return _GL_FIX
 
 
 _GL_FIX = (
@@ -83,13 +104,23 @@ _GL_FIX = (
 
 
 def check_ffmpeg() -> Check:
+    """Find the encoder imageio uses and run it: a path that does not run is a failure."""
     try:
         import imageio_ffmpeg
 
         exe = imageio_ffmpeg.get_ffmpeg_exe()
     except Exception as exc:  # missing package or missing binary
         return Check("video encoder", False, f"{type(exc).__name__}: {exc}", "pip install imageio-ffmpeg")
-    return Check("video encoder", True, f"ffmpeg at {exe}")
+    fix = ("unset IMAGEIO_FFMPEG_EXE or point it at a working ffmpeg" if os.environ.get("IMAGEIO_FFMPEG_EXE")
+           else "pip install --force-reinstall imageio-ffmpeg (or install ffmpeg)")
+    try:
+        out = subprocess.run([exe, "-version"], capture_output=True, text=True, timeout=_GL_TIMEOUT_S)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return Check("video encoder", False, f"ffmpeg at {exe} does not run ({type(exc).__name__}: {exc})", fix)
+    if out.returncode != 0:
+        return Check("video encoder", False, f"ffmpeg at {exe} exited with status {out.returncode}", fix)
+    version = (out.stdout.splitlines() or ["ffmpeg"])[0][:80]
+    return Check("video encoder", True, f"{version} at {exe}")
 
 
 def check_lunar_data() -> Check:
@@ -121,7 +152,15 @@ CHECKS: tuple[Callable[[], Check], ...] = (
 
 
 def run_checks() -> list[Check]:
-    return [check() for check in CHECKS]
+    """Every check; one that raises is reported as failed, so the others still run."""
+    checks = []
+    for check in CHECKS:
+        try:
+            checks.append(check())
+        except Exception as exc:  # a broken probe is itself a finding, never a traceback
+            name = getattr(check, "__name__", "check").removeprefix("check_")
+            checks.append(Check(name, False, f"the check failed: {type(exc).__name__}: {exc}"[:200]))
+    return checks
 
 
 def report(checks: list[Check]) -> str:

@@ -95,10 +95,15 @@ def _read_source(source: str | Path) -> tuple[str, str, Path | None]:
     path = Path(name).expanduser()
     if not path.suffix and not path.exists():
         raise InputError(f"unknown preset {name!r}; choose one of: {', '.join(preset_names())}, or give a path to a .toml file")
+    if path.is_dir():
+        raise InputError(f"{path} is a directory; give a campaign .toml file (presets: {', '.join(preset_names())})")
     try:
-        return path.read_text("utf-8"), str(path), path.resolve().parent
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read campaign file {path}: {exc}; presets: {', '.join(preset_names())}") from None
+        # utf-8-sig: a byte-order mark that an editor put at the start is accepted, not a TOML error.
+        return path.read_text("utf-8-sig"), str(path), path.resolve().parent
+    except UnicodeDecodeError as exc:
+        raise InputError(f"campaign file {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8 and retry") from None
+    except OSError as exc:
+        raise InputError(f"cannot read campaign file {path}: {exc.strerror or exc}; presets: {', '.join(preset_names())}") from None
 
 
 def campaign_from_mapping(data: dict[str, Any], *, label: str = "campaign", base_dir: Path | None = None) -> CampaignConfig:

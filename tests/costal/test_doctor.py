@@ -1,5 +1,9 @@
 """``costal doctor`` reports what is present and how to install what is missing."""
 
+import os
+import stat
+from pathlib import Path
+
 import pytest
 
 from costal import doctor
@@ -21,6 +25,53 @@ def test_missing_lunar_dir_says_how_to_fix(monkeypatch):
     assert not check.ok and "COSTAL_LUNAR_DIR" in check.fix
 
 
-def test_a_broken_gl_backend_names_the_packages():
+def test_an_invalid_mujoco_gl_is_named_not_blamed_on_egl(monkeypatch, capsys):
     check = doctor.check_gl("no-such-backend")
-    assert not check.ok and "libegl1 libegl-mesa0 libgl1-mesa-dri" in check.fix
+    assert not check.ok
+    assert check.detail == "MUJOCO_GL='no-such-backend' is not a GL backend MuJoCo renders off-screen with"
+    assert check.fix == "set MUJOCO_GL to one of egl, osmesa, glfw (egl is the default; `unset MUJOCO_GL`)"
+    assert "libegl" not in check.fix
+    monkeypatch.setenv("MUJOCO_GL", "foo")
+    assert main(["doctor"]) == 1
+    out = capsys.readouterr().out
+    assert "[MISS] gl (foo)" in out and "set MUJOCO_GL to one of egl, osmesa, glfw" in out
+    assert "[ok  ] mujoco" in out  # the import itself is fine: only the backend value is wrong
+
+
+def test_a_valid_backend_that_fails_names_its_packages():
+    assert "libegl1 libegl-mesa0 libgl1-mesa-dri" in doctor._gl_fix("egl")
+    assert "libosmesa6" in doctor._gl_fix("osmesa")
+
+
+def test_a_missing_or_broken_ffmpeg_is_a_failure(monkeypatch, tmp_path: Path, capsys):
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(tmp_path / "no" / "ffmpeg"))
+    check = doctor.check_ffmpeg()
+    assert not check.ok and "does not run" in check.detail
+    assert check.fix == "unset IMAGEIO_FFMPEG_EXE or point it at a working ffmpeg"
+    failing = tmp_path / "ffmpeg"
+    failing.write_text("#!/bin/sh\nexit 3\n")
+    failing.chmod(failing.stat().st_mode | stat.S_IXUSR)
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(failing))
+    check = doctor.check_ffmpeg()
+    assert not check.ok and check.detail == f"ffmpeg at {failing} exited with status 3"
+    assert main(["doctor"]) == 1
+    assert "[MISS] video encoder" in capsys.readouterr().out
+
+
+def test_a_check_that_raises_is_reported_and_the_others_run(monkeypatch):
+    def broken() -> doctor.Check:
+        raise OSError("probe exploded")
+
+    monkeypatch.setattr(doctor, "CHECKS", (doctor.check_python, broken, doctor.check_lunar_data))
+    checks = doctor.run_checks()
+    assert [c.ok for c in checks][1] is False and "OSError: probe exploded" in checks[1].detail
+    assert len(checks) == 3 and checks[0].ok
+
+
+def test_ffmpeg_found_by_default_runs():
+    pytest.importorskip("imageio_ffmpeg")
+    if os.environ.get("IMAGEIO_FFMPEG_EXE"):
+        pytest.skip("IMAGEIO_FFMPEG_EXE is set by the environment")
+    check = doctor.check_ffmpeg()
+    assert check.ok, check.detail
+    assert check.detail.startswith("ffmpeg version")
