@@ -6,8 +6,8 @@ commands live with the packages that implement them and are loaded when used, so
 stays free of their dependencies (see `costal.commands`).
 
 Every subcommand ends in one of the exit statuses of `costal.errors` (2 bad input, 3 an
-environment fault, 130 Ctrl-C, 143 SIGTERM, ...) with at most one line on stderr and never a
-traceback for a `CostalError`, an `OSError` or a signal. SIGTERM is handled like Ctrl-C: it
+environment fault, 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP, ...) with at most one line on stderr and
+never a traceback for a `CostalError`, an `OSError` or a signal. SIGTERM is handled like Ctrl-C: it
 raises `costal.errors.Terminated` in the main thread, so ``finally`` blocks stop worker
 processes and a campaign can be resumed by rerunning the command.
 """
@@ -23,9 +23,10 @@ import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
-from costal.errors import EXIT_INPUT, CostalError, Terminated, exit_status
+from costal.errors import EXIT_ENVIRONMENT, EXIT_INPUT, CostalError, Terminated, exit_status
 
 EXIT_USAGE = EXIT_INPUT
+_TERMINATING = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -50,10 +51,11 @@ def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> 
                 return EXIT_USAGE
             code = args.handler(args)
     except Terminated as exc:
-        _say("costal: terminated (SIGTERM); workers stopped; rerun the same command to resume a campaign")
+        name = signal.Signals(exc.signum).name
+        _say(f"costal: terminated ({name}); workers stopped; rerun the same command to resume a campaign")
         return exit_status(exc)
     except KeyboardInterrupt as exc:
-        _say("costal: interrupted; workers stopped; rerun the same command to resume a campaign")
+        _say("costal: interrupted (SIGINT); workers stopped; rerun the same command to resume a campaign")
         return exit_status(exc)
     except CostalError as exc:
         _say(f"costal: error: {_one_line(exc)}")
@@ -70,6 +72,13 @@ def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> 
     except _model_errors() as exc:
         _say(f"costal: error: {_one_line(exc)}")
         return EXIT_USAGE if isinstance(exc, ValueError) else exit_status(exc)
+    except RuntimeError as exc:
+        if "MUJOCO_GL" not in str(exc):
+            raise
+        # MuJoCo refuses to import with an unknown MUJOCO_GL, even for a run that never renders.
+        _say(f"costal: error: {_one_line(exc)}; set MUJOCO_GL to egl (the default), osmesa or glfw, "
+             "or unset it (`costal doctor` checks the GL backend)")
+        return EXIT_ENVIRONMENT
     if code == 0 and getattr(args, "command", None) == "run":
         _print(f"wall time {time.perf_counter() - start:.1f} s")
     return int(code or 0)
@@ -77,7 +86,8 @@ def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> 
 
 @contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM raises `Terminated` in the main thread (like Ctrl-C)."""
+    """Within the block, SIGTERM (and SIGHUP: the terminal closed) raise `Terminated` in the main
+    thread, like Ctrl-C raises `KeyboardInterrupt`."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
@@ -87,14 +97,15 @@ def _sigterm_as_interrupt() -> Iterator[None]:
     def handler(signum: int, frame: object) -> None:
         # A second SIGTERM while the first unwinds ends the process at once; workers still
         # go with it (they die with their parent, see `experiments.executors`).
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.signal(signum, signal.SIG_DFL)
         raise Terminated(signum)
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {signum: signal.signal(signum, handler) for signum in _TERMINATING}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, old in previous.items():
+            signal.signal(signum, old)
 
 
 def _model_errors() -> tuple[type[BaseException], ...]:

@@ -11,7 +11,7 @@ The CLI (`costal.cli.run_command`) turns each into one line on stderr and an exi
 | 3 | an environment fault: the file system, permissions, disk space, memory, an unreachable scheduler (`EnvironmentFault`, any `OSError`) |
 | 4 | a computation failed after every recovery attempt (`FitError`, `SimulationError`) |
 | 130 | interrupted by SIGINT (Ctrl-C) |
-| 143 | terminated by SIGTERM (handled like Ctrl-C: workers stopped, one line, resumable) |
+| 143 | terminated by SIGTERM (handled like Ctrl-C: workers stopped, one line, resumable); 129 for SIGHUP |
 """
 
 from __future__ import annotations

@@ -27,6 +27,9 @@ from costal.limits import BUDGET_MAX, CAMPAIGN_RUNS_MAX, SEED_MAX, TRIALS_MAX, i
 DEFAULT_CHUNK_TRIALS = 2
 """Trials per work unit when a campaign does not say: 2 trials x 8 policies = 16 runs a batch."""
 
+_FIT_COUNT_MAX = {"iterations": 100_000, "max_jitter_tries": 20}
+"""Upper bounds of the `models.FitConfig` counts a campaign file may set (the paper uses 100
+iterations): a typo such as ``iterations = 1e20`` is refused instead of running for ever."""
 _SLUG = re.compile(r"[^A-Za-z0-9._-]+")
 OptionValue = str | int | float | bool
 
@@ -102,6 +105,12 @@ class FitSpec:
         unknown = sorted(set(self.overrides) - set(valid))
         if unknown:
             raise InputError(f"[fit] has unknown keys {unknown}; valid keys: preset, {', '.join(valid)}")
+        for key, high in _FIT_COUNT_MAX.items():
+            if key in self.overrides:
+                problem = whole_problem(self.overrides[key], name=f"[fit] {key}", low=0 if key == "max_jitter_tries" else 1,
+                                        high=high)
+                if problem:
+                    raise InputError(problem)
         try:
             return replace(PRESETS[self.preset], **self.overrides)
         except ModelInputError as exc:

@@ -165,18 +165,19 @@ class DaskExecutor:
         retries: extra attempts for a unit that raised an exception (Dask's ``retries=``).
         max_resubmits: how often a unit that ended as `KilledWorker` (its workers died more
             than ``allowed-failures`` times) is submitted again.
+        connect_timeout_s: how long `connect` waits for the scheduler (default `CONNECT_TIMEOUT_S`).
     """
 
     name = "dask"
 
     def __init__(self, scheduler: Any, *, retries: int = 0, max_resubmits: int = 1,
-                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+                 connect_timeout_s: float | None = None) -> None:
         if isinstance(scheduler, str) and not scheduler.strip():
             raise InputError("--scheduler needs an address (tcp://HOST:8786) or a scheduler file (.json)")
         self.scheduler = scheduler
         self.retries = retries
         self.max_resubmits = max_resubmits
-        self.connect_timeout_s = connect_timeout_s
+        self.connect_timeout_s = CONNECT_TIMEOUT_S if connect_timeout_s is None else connect_timeout_s
         self._held: tuple[Any, bool] | None = None
 
     def connect(self) -> None:
@@ -205,7 +206,7 @@ class DaskExecutor:
             return self.scheduler, False
         address = self._address() if isinstance(self.scheduler, (str, os.PathLike)) else self.scheduler
         try:
-            return Client(address, timeout=self.connect_timeout_s, set_as_default=False), True
+            return Client(address, timeout=self.connect_timeout_s), True
         except (ValueError, TypeError) as exc:
             raise InputError(f"--scheduler {self.scheduler!r} is not a Dask scheduler address ({_one_line(exc)}); "
                              "pass tcp://HOST:PORT or a scheduler file (.json)") from None

@@ -38,11 +38,32 @@ def test_short_run_writes_records_and_metrics(tmp_path, capsys):
     (["--policy", "constrained:-1"], "horizon K must be a positive number"),
     (["--policy", "constrained:x"], "must be a number"),
     (["--budget", "1000"], "budget 1000 is larger than the 430 grid points left"),
-    (["--budget", "0"], "--budget must be a positive number"),
+    (["--budget", "0"], "--budget must be a whole number from 1 to 1000000, got 0"),
     (["--fit", "slow"], "unknown fitting preset 'slow'; choose one of: faithful, fast, paper"),
     (["--mover", "boat"], "unknown mover 'boat'"),
     (["--compat", "sqrt"], "unknown compatibility option 'sqrt'"),
-    (["--trials", "0"], "--trials must be >= 1"),
+    (["--trials", "0"], "--trials must be a whole number from 1 to 1024, got 0"),
+    # seeds: 0 <= seed < 2^63, refused before any work (they are stored as int64)
+    (["--seed", "18446744073709551616"], "--seed must be a whole number from 0 to 2^63 - 1, got 18446744073709551616"),
+    (["--seed", "9223372036854775808"], "--seed must be a whole number from 0 to 2^63 - 1, got 9223372036854775808"),
+    (["--seed", "-1"], "--seed must be a whole number from 0 to 2^63 - 1, got -1"),
+    (["--seed", "0.5"], "--seed must be a whole number from 0 to 2^63 - 1, got '0.5'"),
+    # sizes: bounded, so nothing hangs, overflows or runs out of memory
+    (["--trials", "1e20"], "--trials must be a whole number from 1 to 1024, got 100000000000000000000"),
+    (["--trials", "100000000000000000000"], "--trials must be a whole number from 1 to 1024"),
+    (["--trials", "600", "--policy", "normalized", "--policy", "conventional"],
+     "--trials 600 x 2 policies = 1200 runs; `costal run` holds at most 1024 in one batch"),
+    (["--threads", "1e20"], "--threads must be a whole number from 1 to 256, got 100000000000000000000"),
+    (["--threads", "0"], "--threads must be a whole number from 1 to 256, got 0"),
+    (["--budget", "1e30"], "--budget must be a whole number from 1 to 1000000"),
+    # surface specs
+    (["--surface", ":x"], "surface spec ':x' is not of the form package.module:factory"),
+    (["--surface", ".rel:x"], "surface spec '.rel:x' is not of the form package.module:factory"),
+    (["--surface", "os:"], "surface spec 'os:' is not of the form package.module:factory"),
+    (["--surface", "no_such_module_here:build"], "cannot import module 'no_such_module_here'"),
+    (["--surface", "os:getcwd"], "surface 'os:getcwd' returned str, expected a costal Surface"),
+    (["--surface", "os:sep"], "surface spec 'os:sep': 'sep' is a str, not a callable factory"),
+    (["--surface", "lunar", "--lamp", "."], "--lamp . is a directory; give the GeoTIFF file itself"),
 ])
 def test_bad_input_is_one_line_without_traceback(tmp_path, capsys, argv, message):
     code = main(["run", "--surface", "parabola", "--out", str(tmp_path / "x"), *argv])
@@ -88,7 +109,7 @@ def test_run_with_rover_renders_video_and_still(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["run", "--budget", "x"], "argument --budget: invalid int value: 'x'"),
+    (["run", "--budget", "x"], "--budget must be a whole number from 1 to 1000000, got 'x'"),
     (["run", "--surface", "parabola"], "the following arguments are required: --out"),
     (["launch"], "invalid choice: 'launch'"),
 ])
@@ -96,3 +117,67 @@ def test_argument_errors_are_one_line(capsys, argv, message):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1 and "usage:" not in err
+
+
+def test_a_large_seed_is_accepted_and_stored_as_given(tmp_path):
+    out = tmp_path / "s"
+    seed = 2**63 - 1
+    assert main(["run", "--surface", "parabola", "--seed", str(seed), "--budget", "1", "--fit", "fast", "--out", str(out)]) == 0
+    assert set(pd.read_parquet(out / "records.parquet")["seed"]) == {seed}
+
+
+@pytest.mark.parametrize("fault, status, message", [
+    (OSError(28, "No space left on device", "/x/records.parquet"), 3,
+     "No space left on device (/x/records.parquet); free disk space or choose another --out"),
+    (PermissionError(13, "Permission denied", "/x"), 3, "Permission denied (/x); check the permissions"),
+    (MemoryError(), 3, "out of memory; use fewer trials"),
+    (RuntimeError("invalid value for environment variable MUJOCO_GL: foo"), 3,
+     "set MUJOCO_GL to egl (the default), osmesa or glfw, or unset it"),
+    (KeyboardInterrupt(), 130, "costal: interrupted (SIGINT); workers stopped"),
+])
+def test_faults_in_any_handler_are_one_line_with_their_status(monkeypatch, capsys, fault, status, message):
+    import costal.commands
+
+    def handler(args):
+        raise fault
+
+    monkeypatch.setattr(costal.commands, "cmd_policies", handler)
+    assert main(["policies"]) == status
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_sigterm_unwinds_like_ctrl_c_with_status_143(monkeypatch, capsys):
+    import os
+    import signal
+
+    import costal.commands
+
+    unwound = []
+
+    def handler(args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)  # the handler runs before os.kill returns
+            pytest.fail("SIGTERM did not interrupt the handler")
+        finally:
+            unwound.append(True)
+        return 0
+
+    monkeypatch.setattr(costal.commands, "cmd_policies", handler)
+    assert main(["policies"]) == 143
+    assert unwound == [True]  # `finally` blocks ran, as for Ctrl-C
+    assert capsys.readouterr().err == ("costal: terminated (SIGTERM); workers stopped; rerun the same command to "
+                                       "resume a campaign\n")
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler was removed again
+
+
+def test_a_reader_that_leaves_a_pipe_is_not_an_error(monkeypatch, capsys):
+    import costal.commands
+
+    def handler(args):  # `costal policies | head -1`: the write after head left fails with EPIPE
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(costal.commands, "cmd_policies", handler)
+    monkeypatch.setattr("costal.cli._silence_stdout", lambda: None)  # capsys' stdout has no descriptor
+    assert main(["policies"]) == 0
+    assert capsys.readouterr().err == ""

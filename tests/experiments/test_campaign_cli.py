@@ -11,7 +11,8 @@ from experiments.cli import main
 from tests.experiments.campaign_helpers import TINY_TOML
 
 
-def test_dry_run_of_the_paper_preset(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+def test_dry_run_of_the_paper_preset(tmp_path: Path, capsys: pytest.CaptureFixture[str], lunar_dir: Path):
+    # `lunar_dir` skips, with its reason, when the lunar rasters are absent: the preset has a lunar surface.
     assert main(["campaign", "--preset", "paper", "--out", str(tmp_path / "p"), "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "3 surface(s) x 8 policies x 10 trial(s) = 240 runs in 6 unit(s)" in out

@@ -1,12 +1,13 @@
 """A Dask worker SIGKILLed while it runs a unit: the unit is retried, the campaign completes with
-exactly the local executor's results and no duplicate records."""
+exactly the local executor's results and no duplicate records. The kill waits on events (a stored
+unit, a worker processing another), never on a sleep; an unreachable scheduler or a missing
+scheduler file fails at once, with one line, before the campaign directory is written."""
 
 from __future__ import annotations
 
 import os
 import signal
 import threading
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -14,26 +15,34 @@ import pytest
 
 from experiments.executors import DaskExecutor, LocalExecutor
 from tests.experiments.campaign_helpers import assert_same_results, run, tiny
+from tests.experiments.proc_tools import stored_sidecars, wait_for
+
+pytestmark = pytest.mark.multiprocess
 
 SLOWER = {"trials": 4, "fit": {"preset": "paper", "iterations": 40}}  # 4 units of ~1 s each
 
 
 def _kill_a_busy_worker(address: str, out: Path, done: threading.Event, report: dict[str, object]) -> None:
-    """Wait until a worker is running a unit, then SIGKILL that worker process (not its nanny)."""
+    """Once the first unit's runs are stored (so every worker has imported torch and units are in
+    flight), SIGKILL a worker process (not its nanny) that is processing a unit."""
     from distributed import Client
 
     with Client(address, set_as_default=False) as client:
-        deadline = time.monotonic() + 120
-        while not done.is_set() and time.monotonic() < deadline:
+        def busy_worker() -> str | None:
+            if done.is_set():
+                return "done"
+            if stored_sidecars(out) < 2:
+                return None
             busy = [worker for worker, keys in client.processing().items() if keys]
-            if busy:
-                time.sleep(1.0)  # the unit is past torch's import and into its fits
-                pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
-                report["stored_at_kill"] = len(list((out / "runs").rglob("trial*.json")))
-                report["pid"] = pid
-                os.kill(pid, signal.SIGKILL)
-                return
-            time.sleep(0.05)
+            return busy[0] if busy else None
+
+        worker = wait_for(busy_worker, what="a stored unit and a worker processing another", timeout_s=120)
+        if worker == "done":
+            return
+        pid = client.run(os.getpid, workers=[worker])[worker]
+        report["stored_at_kill"] = stored_sidecars(out)
+        report["pid"] = pid
+        os.kill(pid, signal.SIGKILL)
 
 
 @pytest.mark.parametrize("allowed_failures", [3, 0], ids=["scheduler-reschedules", "executor-resubmits"])
@@ -70,3 +79,42 @@ def test_a_killed_dask_worker_loses_no_unit(tmp_path: Path, allowed_failures: in
         records = pd.read_parquet(path)
         assert records["run_id"].nunique() == 1 and not records["step"].duplicated().any(), path
     assert_same_results(reference, out)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.mark.parametrize("kind", ["missing-file", "bad-file", "file-without-address", "unreachable", "malformed"])
+def test_a_scheduler_that_cannot_be_reached_fails_before_anything_is_written(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], kind: str):
+    pytest.importorskip("distributed")
+    import experiments.executors
+    from experiments.cli import main
+    from tests.experiments.campaign_helpers import TINY_TOML
+
+    monkeypatch.setattr(experiments.executors, "CONNECT_TIMEOUT_S", 2.0)
+    toml = tmp_path / "c.toml"
+    toml.write_text(TINY_TOML)
+    port = _free_port()
+    scheduler, status, message = {
+        "missing-file": (str(tmp_path / "missing" / "sched.json"), 2,
+                         f"no Dask scheduler file at {tmp_path / 'missing' / 'sched.json'}; start the scheduler first"),
+        "bad-file": (str(tmp_path / "bad.json"), 2, "is not a Dask scheduler file"),
+        "file-without-address": (str(tmp_path / "empty.json"), 2, "names no address"),
+        "unreachable": (f"tcp://127.0.0.1:{port}", 3,
+                        f"cannot reach a Dask scheduler at 'tcp://127.0.0.1:{port}' within 2 s"),
+        "malformed": ("not a url", 2, "--scheduler 'not a url' is not a Dask scheduler address"),
+    }[kind]
+    (tmp_path / "bad.json").write_text("{not json")
+    (tmp_path / "empty.json").write_text('{"type": "Scheduler"}')
+    out = tmp_path / "out"
+    code = main(["campaign", str(toml), "--out", str(out), "--scheduler", scheduler, "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == status, err
+    assert err.startswith("costal: error: ") and err.count("\n") == 1 and message in err, err
+    assert not out.exists()  # refused before campaign.json or anything else was written

@@ -82,7 +82,7 @@ def _running_with_workers(proc: subprocess.Popen[bytes], out: Path) -> dict[int,
 @pytest.mark.parametrize("signum, status, line", [
     (signal.SIGKILL, -signal.SIGKILL, None),
     (signal.SIGTERM, 143, "costal: terminated (SIGTERM); workers stopped; rerun the same command to resume a campaign"),
-    (signal.SIGINT, 130, "costal: interrupted; workers stopped; rerun the same command to resume a campaign"),
+    (signal.SIGINT, 130, "costal: interrupted (SIGINT); workers stopped; rerun the same command to resume a campaign"),
 ], ids=["sigkill", "sigterm", "ctrl-c"])
 def test_a_signal_to_a_campaign_leaves_no_process(tmp_path: Path, signum: int, status: int, line: str | None):
     proc, out = _campaign(tmp_path)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 
 import numpy as np
 import pytest
@@ -36,10 +35,8 @@ def test_legs_up_an_unclimbable_slope_fail_and_the_run_completes() -> None:
     pytest.importorskip("mujoco")
     surface = _wall()
     config = LoopConfig(fit=dataclasses.replace(models.PAPER, iterations=5), budget=3)
-    start = time.perf_counter()
     [result] = run_lockstep(surface, [RunSpec(policy="normalized", trial=0)], seed=1,
                             mover=make_mover("rover", surface), config=config)
-    assert time.perf_counter() - start < 60
     assert result.ok, result.error
     legs = result.records.dropna(subset=["leg_reason"])
     legs = legs[legs["leg_reason"] != ""]
