@@ -117,6 +117,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     from costal.limits import WORKERS_MAX
 
     _whole_numbers(args)
+    if not args.out.strip():
+        raise InputError("--out is empty; name the campaign directory, e.g. --out results/mine")
     if args.workers is not None and not 0 <= args.workers <= WORKERS_MAX:
         raise InputError(f"--workers must be >= 0 and <= {WORKERS_MAX} (0 runs in this process), got {args.workers}")
     config = load_from_args(args)

@@ -47,6 +47,7 @@ from experiments.workers import WorkerDied, WorkerPool
 
 CONNECT_TIMEOUT_S = 10.0
 """Seconds `DaskExecutor.connect` waits for a scheduler to answer."""
+_MAX_RETRIES = 100  # a unit that kills its worker this often will not stop doing so
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -100,8 +101,9 @@ class LocalExecutor:
         problem = whole_problem(workers, name="--workers", low=1, high=WORKERS_MAX)
         if problem:
             raise InputError(f"{problem} (0 runs in-process)")
-        if whole_problem(max_retries, name="max_retries", low=0, high=100):
-            raise InputError(whole_problem(max_retries, name="max_retries", low=0, high=100))
+        problem = whole_problem(max_retries, name="max_retries", low=0, high=_MAX_RETRIES)
+        if problem:
+            raise InputError(problem)
         from experiments.units import limit_threads
 
         self.workers = int(workers)

@@ -28,6 +28,7 @@ so an estimate errs towards asking for room: kinematic ~120 B of records + ~340 
 trajectory; rover ~170 B of records + ~6.8 kB of chassis samples at the control rate (a 3-metre
 leg on townsend). A mover not listed is counted as ``rover``."""
 _MB = 1e6
+_NAME_MAX = 255  # bytes in one path component on the common file systems (ext4, xfs, btrfs, APFS)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -93,12 +94,24 @@ def prepare(config: CampaignConfig, out: Path) -> Prepared:
 
 def writable_problem(out: Path) -> str | None:
     """Why `out` cannot hold a campaign, or None."""
+    if not str(out).strip():
+        return "--out is empty; name the campaign directory"
     out = out.expanduser()
-    if out.exists() and not out.is_dir():
-        return f"--out {out} exists and is not a directory; choose a directory"
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
+    long = [part for part in out.parts if len(os.fsencode(part)) > _NAME_MAX]
+    if long:
+        return f"--out {out}: the name {long[0][:40]}... is longer than {_NAME_MAX} bytes; use a shorter name"
+    try:
+        if out.is_symlink() and not out.exists():
+            return f"--out {out} is a dangling or looping symbolic link; remove it or choose another --out"
+        if out.exists() and not out.is_dir():
+            return f"--out {out} exists and is not a directory; choose a directory"
+        probe = out
+        while not probe.exists() and probe != probe.parent:
+            probe = probe.parent
+        if not probe.is_dir():
+            return f"--out {out}: {probe} is a file, so nothing can be created under it; choose another --out"
+    except OSError as exc:
+        return f"--out {out} cannot be checked ({exc.strerror or exc}); choose another --out"
     if not os.access(probe, os.W_OK | os.X_OK):
         return f"--out {out}: {probe} is not writable; choose a directory you can write to"
     return None
