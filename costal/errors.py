@@ -7,7 +7,7 @@ The CLI (`costal.cli.run_command`) turns each into one line on stderr and an exi
 |---|---|
 | 0 | success |
 | 1 | the command ran but some runs failed (or ``costal doctor`` found something missing) |
-| 2 | bad input: a name, number, option, file or data set (`InputError`, `DataError`) |
+| 2 | bad input: a name, number, option, file or data set (`InputError`, `DataError`; also any `CostalError` subclass that declares no status) |
 | 3 | an environment fault: the file system, permissions, disk space, memory, an unreachable scheduler (`EnvironmentFault`, any `OSError`) |
 | 4 | a computation failed after every recovery attempt (`FitError`, `SimulationError`) |
 | 130 | interrupted by SIGINT (Ctrl-C) |
@@ -28,9 +28,13 @@ EXIT_SIGTERM = 128 + signal.SIGTERM
 
 
 class CostalError(Exception):
-    """Base class of every error this project raises on purpose."""
+    """Base class of every error this project raises on purpose.
 
-    exit_status = EXIT_COMPUTATION
+    A subclass that declares no `exit_status` exits with 2, as every `CostalError` did before
+    statuses were split by kind; classify new errors by subclassing the kind they are.
+    """
+
+    exit_status = EXIT_INPUT
 
 
 class InputError(CostalError, ValueError):
@@ -54,9 +58,13 @@ class EnvironmentFault(CostalError, RuntimeError):
 class FitError(CostalError, RuntimeError):
     """A learner could not be fitted (numerical failure after all recovery attempts)."""
 
+    exit_status = EXIT_COMPUTATION
+
 
 class SimulationError(CostalError, RuntimeError):
     """The physics simulation failed in a way that is not an ordinary stuck leg."""
+
+    exit_status = EXIT_COMPUTATION
 
 
 class Terminated(KeyboardInterrupt):

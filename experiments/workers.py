@@ -14,6 +14,10 @@ A worker is a ``spawn``-context process joined to its parent by one pipe. It
   traceback; SIGTERM keeps its default action, which is how the parent stops a busy worker;
 - runs the initializer once, reports ``ready``, then runs one task per message and sends back
   the pickled ``("ok", result)`` or ``("error", exception)``.
+
+`WorkerPool` is the parent's side (used by `experiments.executors.LocalExecutor`): it starts
+workers on demand, reports each reply or death as an event, and stops workers by message when
+they are idle, else by SIGTERM and then SIGKILL, so no stop leaves a process behind.
 """
 
 from __future__ import annotations
@@ -213,6 +217,9 @@ class WorkerPool:
         except (EOFError, OSError):
             pass
         worker.process.join(timeout=_JOIN_S)
+        if worker.process.is_alive():  # its pipe broke but it runs on: never leave it behind
+            worker.process.kill()
+            worker.process.join(timeout=_JOIN_S)
         worker.dead = True
         worker.conn.close()
         self.workers.remove(worker)
