@@ -63,7 +63,7 @@ def test_a_read_only_or_full_out_is_an_environment_fault(tmp_path: Path, never_c
         f_flag, f_bavail, f_frsize = flag, free, 1
 
     monkeypatch.setattr(os, "statvfs", lambda path: Full())
-    assert main([*RUN, "--out", str(tmp_path / "ro" / "run")]) == 74
+    assert main([*RUN, "--out", str(tmp_path / "ro" / "run")]) == 3
     assert message in _error(capsys)
     assert not (tmp_path / "ro").exists()
 
@@ -73,7 +73,7 @@ def test_an_unwritable_out_is_an_environment_fault(tmp_path: Path, never_compute
                                                    capsys: pytest.CaptureFixture[str]):
     locked = tmp_path / "locked"
     locked.mkdir(mode=0o555)
-    assert main([*RUN, "--out", str(locked / "run")]) == 74
+    assert main([*RUN, "--out", str(locked / "run")]) == 3
     assert "Permission denied" in _error(capsys)
 
 

@@ -70,7 +70,7 @@ def test_a_full_disk_mid_campaign_keeps_what_was_stored(reference: Path, tmp_pat
                                                        capsys: pytest.CaptureFixture[str]):
     out = tmp_path / "c"
     full_disk(9)  # header, grid, manifest, then the first unit's 2 x 3 files: its manifest update fails
-    assert main(_argv(tmp_path, out, "--no-report")) == StorageError.exit_status == 74
+    assert main(_argv(tmp_path, out, "--no-report")) == StorageError.exit_status == 3
     assert "no space left on the device writing" in _one_line(capsys)
     assert not list(out.rglob(".*.tmp"))
     full_disk(10**9)
@@ -83,7 +83,7 @@ def test_a_full_disk_in_report_is_one_line(reference: Path, tmp_path: Path, full
                                           capsys: pytest.CaptureFixture[str]):
     out = copy_store(reference, tmp_path / "c")
     full_disk(2)
-    assert main(["report", str(out)]) == 74
+    assert main(["report", str(out)]) == 3
     assert "no space left on the device writing" in _one_line(capsys)
     assert not list((out / "report").glob(".*.tmp"))
     assert_same_results(reference, out)
@@ -103,7 +103,7 @@ def test_a_no_op_resume_on_a_full_disk_is_one_line_and_loses_nothing(reference: 
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(costal.store.files, "write_bytes", spy)
         patch.setattr("costal.store.store.write_bytes", spy)
-        assert main(_argv(tmp_path, out, "--no-report")) == 74
+        assert main(_argv(tmp_path, out, "--no-report")) == 3
     assert "no space left on the device writing" in _one_line(capsys)
     assert "surfaces/townsend.parquet" not in written and "campaign.json" not in written
     assert_same_results(reference, out)
@@ -209,7 +209,7 @@ def test_report_on_a_read_only_campaign(reference: Path, tmp_path: Path, monkeyp
         return real_open(path, flags, *args)
 
     monkeypatch.setattr(os, "open", read_only)
-    assert main(["report", str(out)]) == 74
+    assert main(["report", str(out)]) == 3
     err = _one_line(capsys)
     assert "Read-only file system" in err and "write the report elsewhere with --out" in err
     assert main(["report", str(out), "--out", str(tmp_path / "elsewhere")]) == 0
