@@ -175,7 +175,8 @@ def _silence_stdout() -> None:
         pass
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file: object = None, line: str | None = None) -> None:
     """Warnings on the command line: one line, no source excerpt."""
     _say(f"costal: warning: {_one_line(message) if isinstance(message, BaseException) else message}")
 

@@ -53,7 +53,8 @@ class Raster:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.values.shape  # type: ignore[return-value]
+        rows, cols = self.values.shape
+        return int(rows), int(cols)
 
     def centres(self) -> tuple[np.ndarray, np.ndarray]:
         """Pixel-centre coordinates: `(cols,)` x metres and `(rows,)` y metres."""
@@ -63,7 +64,7 @@ class Raster:
         return x, y
 
     def same_grid(self, other: "Raster") -> bool:
-        return (
+        return bool(
             self.shape == other.shape
             and np.isclose(self.x0, other.x0)
             and np.isclose(self.y0, other.y0)
@@ -110,7 +111,7 @@ def _read_cached(path: Path, mtime_ns: int, size: int, what: str, dem: bool) -> 
                 raise DataError(f"{what} {path} has {shape} pixels, more than the {_MAX_PIXELS} this reader holds in "
                                 "memory; crop it to the area of interest (e.g. gdal_translate -projwin)")
             raw = page.asarray()
-            tags = {tag.code: tag.value for tag in page.tags.values()}
+            tags = {tag.code: tag.value for tag in page.tags.values()}  # type: ignore[union-attr]  # pages, not frames
     except DataError:
         raise
     except MemoryError:

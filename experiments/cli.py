@@ -18,11 +18,15 @@ import argparse
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from costal.errors import InputError
 
+if TYPE_CHECKING:
+    from experiments.config import CampaignConfig
 
-def add_campaign_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+
+def add_campaign_parser(subparsers: argparse._SubParsersAction) -> None:
     """Add ``costal campaign``."""
     p = subparsers.add_parser(
         "campaign", help="run surfaces x policies x trials into a resumable result store",
@@ -49,7 +53,7 @@ def add_campaign_parser(subparsers: argparse._SubParsersAction) -> None:  # type
     p.set_defaults(handler=cmd_campaign)
 
 
-def add_report_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_report_parser(subparsers: argparse._SubParsersAction) -> None:
     """Add ``costal report``."""
     p = subparsers.add_parser(
         "report", help="tables and figures of a stored campaign",
@@ -96,7 +100,7 @@ def _split(text: str | None) -> list[str] | None:
     return items
 
 
-def load_from_args(args: argparse.Namespace):  # -> CampaignConfig
+def load_from_args(args: argparse.Namespace) -> CampaignConfig:
     """The campaign named by CONFIG or --preset, with the command-line overrides applied."""
     from experiments.loading import load_campaign, preset_names
 
@@ -152,7 +156,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     return 0 if summary.complete and not summary.failed else 1
 
 
-def _dry_run(config, out: Path) -> int:
+def _dry_run(config: CampaignConfig, out: Path) -> int:
     from experiments.preflight import prepare
     from experiments.units import plan_units
 

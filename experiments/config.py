@@ -18,11 +18,15 @@ import json
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from costal.errors import InputError
 from costal.initialisation import WalkConfig
 from costal.limits import BUDGET_MAX, CAMPAIGN_RUNS_MAX, SEED_MAX, TRIALS_MAX, is_whole, whole_problem
+
+if TYPE_CHECKING:
+    from costal.loop import LoopConfig
+    from models import FitConfig
 
 DEFAULT_CHUNK_TRIALS = 2
 """Trials per work unit when a campaign does not say: 2 trials x 8 policies = 16 runs a batch."""
@@ -91,7 +95,7 @@ class FitSpec:
         object.__setattr__(self, "overrides", dict(self.overrides))
         self.config()  # validate now, with the error that says how to fix it
 
-    def config(self):  # -> models.FitConfig (models imports torch: only when asked)
+    def config(self) -> FitConfig:  # models imports torch: only when asked
         """The resolved `models.FitConfig`.
 
         Raises:
@@ -176,8 +180,8 @@ def check_values(values: Mapping[str, Any]) -> list[str]:
     slugs = [slug(p) for p in policies]
     for dup in sorted({s for s in slugs if slugs.count(s) > 1}):
         problems.append(f"policies {[p for p in policies if slug(p) == dup]} would share the file name {dup!r}")
-    trials = values.get("trials")
-    runs = len(names) * len(policies) * trials if _is_int(trials) and trials <= TRIALS_MAX else 0
+    trials: Any = values.get("trials")
+    runs = len(names) * len(policies) * int(trials) if _is_int(trials) and int(trials) <= TRIALS_MAX else 0
     if runs > CAMPAIGN_RUNS_MAX:
         problems.append(f"{len(names)} surface(s) x {len(policies)} policies x {trials} trials = "
                         f"{runs} runs, more than the {CAMPAIGN_RUNS_MAX} a campaign may "
@@ -201,8 +205,8 @@ def check_values(values: Mapping[str, Any]) -> list[str]:
         if render.policy is not None and "policies" in values and render.policy not in policies:
             problems.append(f"[render] policy {render.policy!r} is not one of the campaign's policies {policies}")
         trials = values.get("trials")
-        if _is_int(trials) and not (_is_int(render.trial) and 0 <= render.trial < trials):
-            problems.append(f"[render] trial must be in 0..{trials - 1}, got {render.trial!r}")
+        if _is_int(trials) and not (_is_int(render.trial) and 0 <= render.trial < int(trials)):
+            problems.append(f"[render] trial must be in 0..{int(trials) - 1}, got {render.trial!r}")
     return problems
 
 
@@ -268,7 +272,7 @@ class CampaignConfig:
                 return spec
         raise InputError(f"surface {name!r} is not in this campaign; it has {[s.name for s in self.surfaces]}")
 
-    def loop_config(self):  # -> costal.loop.LoopConfig
+    def loop_config(self) -> LoopConfig:
         """The `costal.loop.LoopConfig` every unit runs with."""
         from costal.compat import Compat
         from costal.loop import LoopConfig

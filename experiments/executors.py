@@ -132,7 +132,7 @@ class LocalExecutor:
                 for worker, event, payload in pool.wait():
                     if event == "init-error":
                         # Every new worker would fail the same way: fail all the remaining units.
-                        lost = [w.take() for w in pool.busy] + list(queue)
+                        lost = [taken for w in pool.busy if (taken := w.take()) is not None] + list(queue)
                         queue.clear()
                         pool.stop(graceful=False)
                         for _, task in lost:

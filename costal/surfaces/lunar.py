@@ -16,6 +16,7 @@ Data paths come from the `lamp=` / `dem=` options, else from the directory named
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -141,7 +142,7 @@ def surface_from_geotiffs(
         name=name,
         points=points_km,
         truth=truth,
-        shape=window.shape,  # type: ignore[arg-type]
+        shape=window.shape,
         dx=target_raster.pixel_x / _M_PER_KM,
         elevation=elevation,
         normalising_range=normalising_range if normalising_range is not None else value_range,
@@ -202,7 +203,7 @@ def _centre_pixel(raster: Raster, centre_xy_m: tuple[float, float] | None) -> tu
     return int(row), int(col)
 
 
-def _dem_spline(name: str, dem: Raster, centre: np.ndarray, half_km: float):
+def _dem_spline(name: str, dem: Raster, centre: np.ndarray, half_km: float) -> Callable[[np.ndarray], np.ndarray]:
     half_m = half_km * _M_PER_KM
     xs, ys = dem.centres()
     stride = max(1, int(_DEM_MIN_PIXEL_M // dem.pixel_x))
