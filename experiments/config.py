@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import TYPE_CHECKING, Any
@@ -23,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 from costal.errors import InputError
 from costal.initialisation import WalkConfig
 from costal.limits import BUDGET_MAX, CAMPAIGN_RUNS_MAX, SEED_MAX, TRIALS_MAX, is_whole, whole_problem
+from costal.store.runs import slug
 
 if TYPE_CHECKING:
     from costal.loop import LoopConfig
@@ -34,13 +34,7 @@ DEFAULT_CHUNK_TRIALS = 2
 _FIT_COUNT_MAX = {"iterations": 100_000, "max_jitter_tries": 20}
 """Upper bounds of the `models.FitConfig` counts a campaign file may set (the paper uses 100
 iterations): a typo such as ``iterations = 1e20`` is refused instead of running for ever."""
-_SLUG = re.compile(r"[^A-Za-z0-9._-]+")
 OptionValue = str | int | float | bool
-
-
-def slug(text: str) -> str:
-    """A file-name-safe form of a policy or surface spec: ``constrained:2`` -> ``constrained-2``."""
-    return _SLUG.sub("-", text).strip("-") or "unnamed"
 
 
 def _is_int(value: object) -> bool:
