@@ -133,7 +133,14 @@ def test_a_large_seed_is_accepted_and_stored_as_given(tmp_path):
     out = tmp_path / "s"
     seed = 2**63 - 1
     assert main(["run", "--surface", "parabola", "--seed", str(seed), "--budget", "1", "--fit", "fast", "--out", str(out)]) == 0
-    assert set(pd.read_parquet(out / "records.parquet")["seed"]) == {seed}
+    from costal.store import RunStore, header_runs
+
+    store = RunStore(out)
+    header = store.read_header()
+    assert header["config"]["seed"] == seed
+    (key,) = header_runs(header["config"])
+    records = store.read_records(key, store.check(key, header["fingerprint"]).sidecar)
+    assert set(records["seed"]) == {seed}
 
 
 @pytest.mark.parametrize("fault, status, message", [
