@@ -29,6 +29,7 @@ from costal.errors import CostalError, InputError
 from costal.initialisation import WalkConfig, initial_walk
 from costal.metrics import rmse, run_metrics
 from costal.movers.base import Leg, MoveRequest, Mover
+from costal.planning.context import plan_runs
 from costal.policies import CandidateView, QueryPolicy, make_policy
 from costal.records import RunResult, run_id, to_frame
 from costal.seeding import trial_generator
@@ -182,7 +183,9 @@ def run_lockstep(
         active = [r for r in runs if r.error is None]
         _fit_and_score(surface, active, learner, config)
         if iteration < budget:
-            picks = [(r, _pick(surface, r)) for r in active if r.error is None]
+            ready = [r for r in active if r.error is None]
+            planned = plan_runs(surface.points, ready)  # planning policies only; greedy runs pick below
+            picks = [(r, planned[r.k] if r.k in planned else _pick(surface, r)) for r in ready]
             moving = [r for r, g in picks if g is not None]
             goals = [g for _, g in picks if g is not None]
             requests = [_request(surface, r, g) for r, g in zip(moving, goals)]

@@ -239,3 +239,8 @@ def make_policy(spec: str, compat: Compat | None = None) -> QueryPolicy:
         COST_MODELS.get(cost)
         policy = replace(policy, cost_model=cost, spec=f"{policy.spec}@{cost}")  # type: ignore[type-var]
     return policy
+
+# Non-myopic policies live in costal.planning, which never imports this module at import time.
+from costal.planning import register_planning_policies  # noqa: E402
+
+register_planning_policies(POLICIES)

@@ -151,3 +151,46 @@ class GridPosterior:
         column = self.cov[torch.arange(self.cov.shape[0], device=self.cov.device), :, idx]  # (B, N)
         own = column.gather(1, idx[:, None])[:, 0].clamp_min(0.0) + self.noise
         self.cov -= column[:, :, None] * column[:, None, :] / own[:, None, None]
+
+
+class GridColumns:
+    """The posterior covariance over `N` points, computed in blocks of columns, never whole.
+
+    What `GridPosterior` gives from its `(B, N, N)` matrix, for batches where that matrix would be
+    hundreds of megabytes (40 runs on a 625-point grid: 125 MB float64, each elementwise pass over
+    it slower than the whole decision should take): the total variance a sample removes
+    (`reduction`) from column blocks of `chunk` candidates that stay in cache, and covariance
+    columns at chosen points (`columns`) for planners that update them by rank-one steps.
+
+    Args:
+        posterior: the current posterior (training inputs and hyperparameters).
+        points: `(N, d)` or `(B, N, d)` points, e.g. the whole grid.
+        chunk: candidates per column block.
+    """
+
+    def __init__(self, posterior: FixedPosterior, points: np.ndarray | torch.Tensor, chunk: int = 128) -> None:
+        pts = _tensor(points, posterior.X.device)
+        if pts.ndim == 2:
+            pts = pts.expand(posterior.X.shape[0], *pts.shape)
+        self.points, self.chunk, self.kernel = pts, chunk, posterior.kernel
+        self.noise = posterior.noise.clone()
+        # Whitened cross-covariances L^-1 k(X, points): (B, n, N).
+        self._half = torch.linalg.solve_triangular(posterior._chol, posterior.kernel(posterior.X, pts), upper=False)
+
+    def columns(self, index: torch.Tensor) -> torch.Tensor:
+        """`(B, k)` point indices -> `(B, N, k)` posterior covariance between all points and those."""
+        index = index.to(torch.int64)
+        at = self.points.gather(1, index[:, :, None].expand(-1, -1, self.points.shape[-1]))
+        half_at = self._half.gather(2, index[:, None, :].expand(-1, self._half.shape[1], -1))
+        return self.kernel(self.points, at) - self._half.mT @ half_at
+
+    def reduction(self, candidates: torch.Tensor) -> torch.Tensor:
+        """`(B, m)` point indices -> `(B, m)` total variance over all `N` points removed by one
+        noisy sample at each (`GridPosterior.reduction`, blockwise)."""
+        out = []
+        for start in range(0, candidates.shape[1], self.chunk):
+            index = candidates[:, start:start + self.chunk].to(torch.int64)
+            cov = self.columns(index)
+            own = cov.gather(1, index[:, None, :])[:, 0, :]
+            out.append(cov.square().sum(1) / (own.clamp_min(0.0) + self.noise[:, None]))
+        return torch.cat(out, dim=1)

@@ -81,3 +81,19 @@ def test_shape_mismatch_is_an_input_error() -> None:
     X, _, hyper = _setup(batch=3)
     with pytest.raises(ModelInputError, match=r"X of shape \(B, n, d\) = \(3, n, 2\)"):
         FixedPosterior(X[:2], hyper)
+
+
+def test_grid_columns_agree_with_the_whole_grid_posterior() -> None:
+    from models.conditioning import GridColumns
+
+    X, grid, hyper = _setup(batch=3)
+    post = FixedPosterior(X, hyper)
+    whole = GridPosterior(post, grid)
+    blocks = GridColumns(post, grid, chunk=7)  # blocks that do not divide the candidates
+    rng = np.random.default_rng(4)
+    candidates = torch.as_tensor(np.stack([rng.permutation(len(grid))[:30] for _ in range(3)]))
+    np.testing.assert_allclose(blocks.reduction(candidates).numpy(), whole.reduction(candidates).numpy(),
+                               atol=1e-12, rtol=1e-10)
+    columns = blocks.columns(candidates[:, :5])
+    expected = torch.gather(whole.cov, 2, candidates[:, None, :5].expand(-1, len(grid), -1))
+    np.testing.assert_allclose(columns.numpy(), expected.numpy(), atol=1e-12)
