@@ -38,6 +38,8 @@ from models import (  # noqa: E402
 N_SAMPLES = 155  # training points at the decision
 GRID_SIDE = 25  # 625 candidates
 TARGET_MS = 50.0  # interactive budget for one decision, milliseconds
+PLAN_RUNS = 40  # runs of the lockstep batch deciding together
+PLAN_TARGET_MS = 1000.0  # budget for one planning decision of the whole batch, milliseconds
 
 
 def decide(
@@ -92,7 +94,60 @@ def main(argv: list[str] | None = None) -> int:
           f"FAST {loss_fast:+.4f}")
     print(f"  chosen candidate: paper {choice_paper}, paper schedule on fast {choice_ref}, "
           f"FAST {choice_fast}")
+    plan_report(args.seed, repeats=1 if args.quick else 5)
     return 0
+
+
+class _BenchRun:
+    """The loop state `costal.planning.plan_runs` reads (`costal.planning.context.RunState`)."""
+
+    def __init__(self, k: int, policy: object, cost_model: object, samples: np.ndarray, hyper: Hyperparameters,
+                 size: int) -> None:
+        self.k, self.policy, self.cost_model, self.hyper = k, policy, cost_model, hyper
+        self.samples = [int(i) for i in samples]
+        self.sampled = np.zeros(size, dtype=bool)
+        self.sampled[self.samples] = True
+        self.blocked = np.zeros(size, dtype=bool)
+        self.position = None
+
+
+def plan_report(seed: int, repeats: int) -> None:
+    """Median latency of one planning decision for `PLAN_RUNS` runs at n = `N_SAMPLES`."""
+    from bench_fit import grid, townsend
+
+    from costal.costs import EuclideanCost
+    from costal.planning import plan_runs
+    from costal.policies import make_policy
+
+    rng = np.random.default_rng(seed + 1)
+    G = grid(GRID_SIDE)
+    samples = np.stack([rng.choice(len(G), N_SAMPLES, replace=False) for _ in range(PLAN_RUNS)])
+    X = G[samples]
+    hyper = GPLearner(FAST).fit(X, townsend(X, rng)).hyperparameters
+    cost = EuclideanCost(_GridSurface(dx=float(np.diff(np.unique(G[:, 0]))[0])))
+    print(f"\nplanning decision: {PLAN_RUNS} runs in lockstep, n={N_SAMPLES}, N={len(G)} grid points, "
+          "Euclidean cost, fitted hyperparameters (fit not timed)")
+    for spec in ("lookahead:3", "lookahead:5", "variance-reduction", "tour:6"):
+        policy = make_policy(spec)
+        runs = [_BenchRun(b, policy, cost, samples[b], hyper.take([b]), len(G)) for b in range(PLAN_RUNS)]
+        for run in runs:
+            run.position = G[run.samples[-1]]
+        times = []
+        for _ in range(repeats + 1):  # first is warm-up
+            start = time.perf_counter()
+            chosen = plan_runs(G, runs)
+            times.append(time.perf_counter() - start)
+        assert len(chosen) == PLAN_RUNS and all(not runs[k].sampled[i] for k, i in chosen.items())
+        ms = float(np.median(times[1:])) * 1e3
+        verdict = f"target < {PLAN_TARGET_MS:.0f} ms -> {'PASS' if ms < PLAN_TARGET_MS else 'FAIL'}"
+        print(f"  {spec:20s} {ms:8.1f} ms   {verdict if spec.startswith('lookahead') else ''}")
+
+
+class _GridSurface:
+    """The one attribute `EuclideanCost` reads of a surface."""
+
+    def __init__(self, dx: float) -> None:
+        self.dx = dx
 
 
 if __name__ == "__main__":

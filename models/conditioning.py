@@ -154,43 +154,124 @@ class GridPosterior:
 
 
 class GridColumns:
-    """The posterior covariance over `N` points, computed in blocks of columns, never whole.
+    """The posterior covariance over `N` points, never formed whole: columns on demand, and the
+    total variance a sample removes (`GridPosterior.reduction`) for many candidates.
 
-    What `GridPosterior` gives from its `(B, N, N)` matrix, for batches where that matrix would be
-    hundreds of megabytes (40 runs on a 625-point grid: 125 MB float64, each elementwise pass over
-    it slower than the whole decision should take): the total variance a sample removes
-    (`reduction`) from column blocks of `chunk` candidates that stay in cache, and covariance
-    columns at chosen points (`columns`) for planners that update them by rank-one steps.
+    For batches where the `(B, N, N)` matrix of `GridPosterior` would be hundreds of megabytes
+    (40 runs on a 625-point grid: 125 MB float64, each elementwise pass over it slower than a
+    whole decision should take).
+
+    `reduction` is exact either way. When the points form a regular product grid and the training
+    inputs lie on it (the loop's case: samples are grid points), it uses the kernel's product
+    form: for the ARD RBF, `sum_g k(g, a) k(g, b) = s^2 prod_d T_d[a_d, b_d]` with `T_d = E_d E_d`
+    and `E_d` the 1-D kernel matrix of axis `d`, so with `alpha_c = K^-1 k(X, c)`
+
+        sum_g cov(g, c)^2 = P(c, c) - 2 P(c, X) alpha_c + alpha_c' P(X, X) alpha_c,
+
+    `P(a, b) = sum_g k(g, a) k(g, b)` read from the tables: `O(n^2 m)` per member instead of
+    `O(N n m)`. Otherwise it sums blocks of `chunk` covariance columns.
 
     Args:
         posterior: the current posterior (training inputs and hyperparameters).
-        points: `(N, d)` or `(B, N, d)` points, e.g. the whole grid.
-        chunk: candidates per column block.
+        points: `(N, d)` points shared by the batch, e.g. the whole grid.
+        chunk: candidates per column block (general points only).
     """
 
     def __init__(self, posterior: FixedPosterior, points: np.ndarray | torch.Tensor, chunk: int = 128) -> None:
+        self.posterior, self.chunk = posterior, chunk
         pts = _tensor(points, posterior.X.device)
-        if pts.ndim == 2:
-            pts = pts.expand(posterior.X.shape[0], *pts.shape)
-        self.points, self.chunk, self.kernel = pts, chunk, posterior.kernel
+        self.points = pts.expand(posterior.X.shape[0], *pts.shape)
         self.noise = posterior.noise.clone()
-        # Whitened cross-covariances L^-1 k(X, points): (B, n, N).
-        self._half = torch.linalg.solve_triangular(posterior._chol, posterior.kernel(posterior.X, pts), upper=False)
+        self._cross: torch.Tensor | None = None
+        self._axes = _product_axes(pts, posterior.X, posterior.kernel.lengthscale)
+
+    def _k_points_train(self) -> torch.Tensor:
+        """`(B, N, n)` prior covariance between the points and the training inputs (cached)."""
+        if self._cross is None:
+            self._cross = self.posterior.kernel(self.points, self.posterior.X)
+        return self._cross
+
+    def _alpha(self, at: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """`K^-1 k(X, at)` and `k(X, at)`, `(B, n, k)` each."""
+        k_train = self.posterior.kernel(self.posterior.X, at)
+        return torch.cholesky_solve(k_train, self.posterior._chol), k_train
+
+    def _at(self, index: torch.Tensor) -> torch.Tensor:
+        return self.points.gather(1, index[:, :, None].expand(-1, -1, self.points.shape[-1]))
 
     def columns(self, index: torch.Tensor) -> torch.Tensor:
         """`(B, k)` point indices -> `(B, N, k)` posterior covariance between all points and those."""
-        index = index.to(torch.int64)
-        at = self.points.gather(1, index[:, :, None].expand(-1, -1, self.points.shape[-1]))
-        half_at = self._half.gather(2, index[:, None, :].expand(-1, self._half.shape[1], -1))
-        return self.kernel(self.points, at) - self._half.mT @ half_at
+        at = self._at(index.to(torch.int64))
+        alpha, _ = self._alpha(at)
+        return self.posterior.kernel(self.points, at) - self._k_points_train() @ alpha
 
     def reduction(self, candidates: torch.Tensor) -> torch.Tensor:
         """`(B, m)` point indices -> `(B, m)` total variance over all `N` points removed by one
-        noisy sample at each (`GridPosterior.reduction`, blockwise)."""
+        noisy sample at each (the definition of `GridPosterior.reduction`)."""
+        candidates = candidates.to(torch.int64)
+        if self._axes is None:
+            return self._reduction_blocks(candidates)
+        tables, point_axes, train_axes = self._axes
+        scale = self.posterior.kernel.outputscale ** 2
+        member = torch.arange(scale.shape[0], device=scale.device)
+
+        def sums(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:  # P(a, b), (B, i, j) from axis indices
+            out = scale[:, None, None]
+            for d, table in enumerate(tables):
+                rows = table.gather(1, a[:, :, d, None].expand(-1, -1, table.shape[2]))  # (B, i, n_d)
+                out = out * rows.gather(2, b[:, None, :, d].expand(-1, a.shape[1], -1))
+            return out
+
+        cand_axes = point_axes[candidates]  # (B, m, d)
+        alpha, k_train = self._alpha(self._at(candidates))  # (B, n, m)
+        own = scale[:, None]
+        for d, table in enumerate(tables):
+            own = own * table[member[:, None], cand_axes[:, :, d], cand_axes[:, :, d]]
+        cross = (sums(cand_axes, train_axes) * alpha.mT).sum(-1)
+        quad = (alpha * (sums(train_axes, train_axes) @ alpha)).sum(-2)
+        numerator = (own - 2 * cross + quad).clamp_min(0.0)
+        var = (self.posterior.kernel.outputscale[:, None] - (k_train * alpha).sum(-2)).clamp_min(0.0)
+        return numerator / (var + self.noise[:, None])
+
+    def _reduction_blocks(self, candidates: torch.Tensor) -> torch.Tensor:
         out = []
         for start in range(0, candidates.shape[1], self.chunk):
-            index = candidates[:, start:start + self.chunk].to(torch.int64)
+            index = candidates[:, start:start + self.chunk]
             cov = self.columns(index)
             own = cov.gather(1, index[:, None, :])[:, 0, :]
             out.append(cov.square().sum(1) / (own.clamp_min(0.0) + self.noise[:, None]))
         return torch.cat(out, dim=1)
+
+
+def _axis_index(values: torch.Tensor, axis: torch.Tensor) -> torch.Tensor | None:
+    """Positions of `values` on the sorted `axis`, or None when one is not on it."""
+    values = values.contiguous()
+    pos = torch.searchsorted(axis, values).clamp_max(axis.numel() - 1)
+    lower = (pos - 1).clamp_min(0)
+    pos = torch.where((axis[lower] - values).abs() < (axis[pos] - values).abs(), lower, pos)
+    tol = 1e-9 * max(1.0, float(axis.abs().max()))
+    return pos if bool(((axis[pos] - values).abs() <= tol).all()) else None
+
+
+def _product_axes(points: torch.Tensor, X: torch.Tensor, lengthscale: torch.Tensor,
+                  ) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor] | None:
+    """When `points` are a full product grid holding every training input: per dimension the
+    `(B, n_d, n_d)` tables `T_d = E_d E_d` (unit outputscale; see `GridColumns`), and the axis
+    indices of the points `(N, d)` and of the training inputs `(B, n, d)`. Else None."""
+    axes = [torch.unique(points[:, d]) for d in range(points.shape[1])]
+    if int(np.prod([a.numel() for a in axes])) != points.shape[0]:
+        return None
+    point_idx = [_axis_index(points[:, d], axes[d]) for d in range(len(axes))]
+    train_idx = [_axis_index(X[..., d].reshape(-1), axes[d]) for d in range(len(axes))]
+    if any(i is None for i in point_idx + train_idx):
+        return None
+    point_axes = torch.stack(point_idx, dim=1)  # type: ignore[arg-type]
+    if torch.unique(point_axes, dim=0).shape[0] != points.shape[0]:
+        return None  # as many points as the product, but some repeated: not the full grid
+    train_axes = torch.stack(train_idx, dim=1).reshape(*X.shape[:2], len(axes))  # type: ignore[arg-type]
+    tables = []
+    for d, axis in enumerate(axes):
+        step = (axis[:, None] - axis[None, :])[None] / lengthscale[:, d, None, None]
+        E = torch.exp(-0.5 * step.square())  # (B, n_d, n_d), symmetric
+        tables.append(E @ E)
+    return tables, point_axes, train_axes

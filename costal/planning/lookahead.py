@@ -18,9 +18,10 @@ The search (chosen for bounded cost at K = 3-5 on 441- and 625-point grids):
   next door); default 24 + 8;
 - beam search of width `beam` (default 8): every partial plan of length `j` is extended by every
   unused pool member, and the `beam` extensions with the best value per cost survive (ties to
-  the lexicographically first). Each partial plan carries its conditioned covariance restricted
-  to the pool's columns, `(N, M)`, updated by a rank-one step, so one decision costs
-  `O(K * beam * N * M)` after the one `(N, N)` covariance the loop computes per batch;
+  the lexicographically first). A partial plan's conditioned covariance to the pool is the
+  current one times an `(M, M)` coefficient matrix (each rank-one step subtracts a multiple of a
+  pool column), so the search works on `(M, M)` matrices: `O(K * beam * M^3)` per decision after
+  the `(N, M)` pool columns (`models.conditioning.GridColumns`);
 - later legs are priced by the run's cost model between hypothetical positions
   (`PlanningContext.pairwise_cost`).
 With `beam` at least the number of partial plans the search is exhaustive over the pool (tests
@@ -83,18 +84,23 @@ def beam_plan(pool_cov: torch.Tensor, noise: float, pool: np.ndarray, pair_cost:
     if m == 0 or steps < 1 or beam < 1:
         raise InputError(f"beam_plan needs a non-empty pool, steps >= 1 and beam >= 1; got {m}, {steps}, {beam}")
     pool_t = torch.as_tensor(pool, dtype=torch.int64)
-    columns = torch.arange(m)
-    G = pool_cov[None]  # (W, N, M): each partial plan's conditioned covariance to the pool
+    # Every rank-one step subtracts a multiple of a pool column, so a partial plan's conditioned
+    # columns are `pool_cov @ A` for an `(M, M)` coefficient matrix `A`: the search runs on `A`,
+    # with `Q = pool_cov' pool_cov` giving the grid sums and `C` the pool-to-pool covariance.
+    Q = pool_cov.mT @ pool_cov
+    C = pool_cov[pool_t]
+    A = torch.eye(m, dtype=pool_cov.dtype)[None]  # (W, M, M)
     seqs: list[tuple[int, ...]] = [()]
     removed = np.zeros(1)
     spent = np.zeros(1)
     last = np.zeros(1, dtype=np.int64)  # row of pair_cost: 0 = the current position
     for _ in range(min(steps, m)):
-        own = G[:, pool_t, columns].clamp_min(0.0) + noise  # (W, M)
-        gain = (G.square().sum(1) / own).numpy()
+        CA = C @ A  # (W, M, M): conditioned covariance between the pool points and the pool
+        own = CA.diagonal(dim1=-2, dim2=-1).clamp_min(0.0) + noise  # (W, M)
+        gain = ((A * (Q @ A)).sum(-2) / own).numpy()  # diag(A' Q A) / own
         value = removed[:, None] + gain
         cost = spent[:, None] + pair_cost[last]
-        score = np.stack([per_cost(v, c, 1.0) for v, c in zip(value, cost)])
+        score = per_cost(value.ravel(), cost.ravel(), 1.0).reshape(value.shape)
         for w, seq in enumerate(seqs):
             score[w, list(seq)] = -np.inf
         flat = score.ravel()
@@ -102,10 +108,10 @@ def beam_plan(pool_cov: torch.Tensor, noise: float, pool: np.ndarray, pair_cost:
         order = order[flat[order] > -np.inf]  # drop extensions by an already planned point
         w_idx, j_idx = np.divmod(order, m)
         w_t, j_t = torch.as_tensor(w_idx), torch.as_tensor(j_idx)
-        parent = G[w_t]  # (W', N, M)
-        col = parent[torch.arange(len(order)), :, j_t]  # (W', N): cov'(g, h)
-        row = parent[torch.arange(len(order)), pool_t[j_t], :]  # (W', M): cov'(h, pool)
-        G = parent - col[:, :, None] * row[:, None, :] / own[w_t, j_t][:, None, None]
+        parent = A[w_t]
+        col = parent[torch.arange(len(order)), :, j_t]  # (W', M)
+        row = CA[w_t, j_t, :]  # (W', M)
+        A = parent - col[:, :, None] * row[:, None, :] / own[w_t, j_t][:, None, None]
         seqs = [seqs[w] + (int(j),) for w, j in zip(w_idx, j_idx)]
         removed, spent, last = value[w_idx, j_idx], cost[w_idx, j_idx], j_idx + 1
     best = 0  # the beam is sorted by score, best first

@@ -89,7 +89,8 @@ def test_grid_columns_agree_with_the_whole_grid_posterior() -> None:
     X, grid, hyper = _setup(batch=3)
     post = FixedPosterior(X, hyper)
     whole = GridPosterior(post, grid)
-    blocks = GridColumns(post, grid, chunk=7)  # blocks that do not divide the candidates
+    blocks = GridColumns(post, grid, chunk=7)  # off-grid inputs: blocks that do not divide the candidates
+    assert blocks._axes is None
     rng = np.random.default_rng(4)
     candidates = torch.as_tensor(np.stack([rng.permutation(len(grid))[:30] for _ in range(3)]))
     np.testing.assert_allclose(blocks.reduction(candidates).numpy(), whole.reduction(candidates).numpy(),
@@ -97,3 +98,20 @@ def test_grid_columns_agree_with_the_whole_grid_posterior() -> None:
     columns = blocks.columns(candidates[:, :5])
     expected = torch.gather(whole.cov, 2, candidates[:, None, :5].expand(-1, len(grid), -1))
     np.testing.assert_allclose(columns.numpy(), expected.numpy(), atol=1e-12)
+
+
+def test_grid_reduction_on_a_product_grid_uses_tables_and_agrees() -> None:
+    from models.conditioning import GridColumns
+
+    _, grid, hyper = _setup(batch=3)
+    rng = np.random.default_rng(5)
+    X = np.stack([grid[rng.choice(len(grid), 20, replace=False)] for _ in range(3)])  # samples on the grid
+    post = FixedPosterior(X, hyper)
+    blocks = GridColumns(post, grid)
+    assert blocks._axes is not None  # the product-form path is the one under test
+    whole = GridPosterior(post, grid)
+    candidates = torch.as_tensor(np.stack([rng.permutation(len(grid))[:40] for _ in range(3)]))
+    np.testing.assert_allclose(blocks.reduction(candidates).numpy(), whole.reduction(candidates).numpy(),
+                               rtol=1e-8, atol=1e-12)
+    off_grid = GridColumns(FixedPosterior(X + 1e-3, hyper), grid)
+    assert off_grid._axes is None
