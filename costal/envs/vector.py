@@ -1,0 +1,121 @@
+"""A batch of `costal/Explore-v0` episodes stepped together through the lockstep learner.
+
+`ExploreVectorEnv` is a `gymnasium.vector.VectorEnv` of `num_envs` runs on one surface: the runs
+are trials of one campaign seed (by default trials `0..num_envs-1`, then the next `num_envs` at
+each reset), and every step drives all legs together (`Mover.move_many`) and refits the runs
+with equal training-set sizes as one batch of GPs, as `run_lockstep` does. Observations are the
+single environment's, stacked on a leading batch axis; actions are `(num_envs,)` grid indices
+(`MultiDiscrete`); `info["action_mask"]` is `(num_envs, N)` int8.
+
+Autoreset is next-step (`AutoresetMode.NEXT_STEP`), for the whole batch at once: all runs share
+the budget, so they end together, and the step after the end starts the next trials (its actions
+are ignored, its rewards are 0). A run whose GP fit fails ends early (`terminated`,
+`info["error"]`); until the others end, its steps return its last observation, reward 0 and
+`terminated=True`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from costal.envs.batch import ExploreConfig, LockstepBatch
+from costal.envs.explore import observation_space
+from costal.errors import InputError
+from costal.policies import QueryPolicy
+from costal.surfaces.base import Surface
+
+
+class ExploreVectorEnv(VectorEnv):  # type: ignore[type-arg]
+    """`num_envs` runs of Algorithm 1 in lockstep (module docstring).
+
+    Args:
+        num_envs: runs per batch.
+        config: the options; or pass them as keywords.
+        surface: a surface object to use instead of `config.surface`.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, config: ExploreConfig | None = None, surface: Surface | None = None,
+                 **options: Any) -> None:
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise InputError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
+        if config is not None and options:
+            raise InputError("pass either config or keyword options, not both")
+        self.config = config or ExploreConfig(**options)
+        self.batch = LockstepBatch(self.config, surface)
+        self.num_envs = num_envs
+        self.single_observation_space = observation_space(self.batch.surface)
+        self.single_action_space = spaces.Discrete(self.batch.surface.size)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._campaign_seed = 0
+        self._first_trial: int | None = None
+        self._ended = np.zeros(num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None,
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start `options["trials"]` (default: the next `num_envs` trials) of campaign seed `seed`."""
+        super().reset(seed=seed)
+        options = options or {}
+        if seed is not None:
+            self._campaign_seed, self._first_trial = int(seed), None
+        default_first = 0 if self._first_trial is None else self._first_trial + self.num_envs
+        trials = [int(t) for t in options.get("trials", range(default_first, default_first + self.num_envs))]
+        if len(trials) != self.num_envs or min(trials) < 0:
+            raise InputError(f"options['trials'] must hold {self.num_envs} whole numbers >= 0, got {trials}")
+        self._first_trial = trials[0]
+        self.batch.reset(self._campaign_seed, trials)
+        self._ended[:] = [r.error is not None for r in self.batch.runs]
+        return self._observations(), self._infos(final=np.zeros(self.num_envs, dtype=bool))
+
+    def step(self, actions: Any) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        zeros = np.zeros(self.num_envs)
+        if self._ended.all():  # next-step autoreset of the whole batch
+            obs, info = self.reset()
+            return obs, zeros, np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool), info
+        actions = np.asarray(actions).reshape(self.num_envs)
+        runs = self.batch.runs
+        before = [self.batch.score(r) if r.error is None else 0.0 for r in runs]
+        spent = [float(np.sum(self.batch.energy_J(r))) for r in runs]
+        self.batch.step([None if self._ended[k] else int(a) for k, a in enumerate(actions)])
+        rewards = zeros.copy()
+        for k, run in enumerate(runs):
+            if not self._ended[k] and run.error is None:
+                leg = float(np.sum(self.batch.energy_J(run))) - spent[k]
+                rewards[k] = before[k] - self.batch.score(run) - self.config.energy_weight * leg
+        newly = ~self._ended & (np.array([r.error is not None for r in runs]) | self.batch.done)
+        self._ended |= newly
+        return (self._observations(), rewards, self._ended.copy(), np.zeros(self.num_envs, dtype=bool),
+                self._infos(final=newly))
+
+    def policy_actions(self, policy: QueryPolicy) -> np.ndarray:
+        """`(num_envs,)` the actions `policy` would take now (0 for runs that have ended)."""
+        return np.array([0 if c is None else c for c in self.batch.choose(policy)], dtype=np.int64)
+
+    def _observations(self) -> dict[str, np.ndarray]:
+        obs = [self.batch.observation(r, float(np.sum(self.batch.energy_J(r)))) for r in self.batch.runs]
+        return {key: np.stack([o[key] for o in obs]) for key in obs[0]}
+
+    def _infos(self, final: np.ndarray) -> dict[str, Any]:
+        runs = self.batch.runs
+        info: dict[str, Any] = {
+            "action_mask": np.stack([self.batch.mask(r) for r in runs]),
+            "_action_mask": np.ones(self.num_envs, dtype=bool),
+            "trial": np.array([r.spec.trial for r in runs]),
+            "_trial": np.ones(self.num_envs, dtype=bool),
+        }
+        errors = np.array([r.error is not None for r in runs])
+        if errors.any():
+            info["error"] = np.array([r.error or "" for r in runs], dtype=object)
+            info["_error"] = errors
+        if final.any():
+            info["result"] = np.array([self.batch.finish(r) if final[k] else None for k, r in enumerate(runs)],
+                                      dtype=object)
+            info["_result"] = final.copy()
+        return info
