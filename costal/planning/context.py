@@ -31,7 +31,7 @@ from models.hyperparameters import Hyperparameters
 _MAX_GROUP = 64  # runs per covariance batch: bounds the (B, n, N) whitened cross-covariances
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, eq=False)
 class PlanningContext:
     """One run at one decision, as a planning policy sees it.
 
