@@ -96,6 +96,8 @@ def test_importing_every_module_changes_no_global_state(tmp_path: Path) -> None:
     report = json.loads(out.stdout.strip().splitlines()[-1])
     assert report["modules"] > 60
     # Libraries may set their own variables when imported (mujoco.egl sets PYOPENGL_PLATFORM when
-    # it is loaded; nothing here loads it at import time), but costal's packages set none.
-    assert report["env"] == []
+    # it is loaded; nothing here loads it at import time; gymnasium's own __init__ sets
+    # PYGAME_HIDE_SUPPORT_PROMPT, and costal.envs must import it to register its environment),
+    # but costal's packages set none.
+    assert set(report["env"]) <= {"PYGAME_HIDE_SUPPORT_PROMPT"}
     assert report["hooks"] == [False, False, False]

@@ -205,7 +205,7 @@ class LockstepBatch:
 
     def score(self, run: _Run) -> float:
         """The quantity whose drop is rewarded: the latest fit's mean variance or RMSE."""
-        return float(run.rows[-1]["mean_var" if self.config.reward == "variance" else "rmse_all"])
+        return float(np.asarray(run.rows[-1]["mean_var" if self.config.reward == "variance" else "rmse_all"]))
 
     def finish(self, run: _Run) -> RunResult:
         """The run's records and metrics, as `run_lockstep` returns them."""

@@ -55,17 +55,18 @@ class ExploreEnv(gym.Env[dict[str, np.ndarray], np.int64]):
 
     Args:
         config: the options; or pass them as keywords (`gymnasium.make(..., surface="parabola")`).
-        surface: a surface object to use instead of `config.surface`.
+        surface_object: a `Surface` to use instead of building `config.surface` (which stays
+            the keyword `gymnasium.make` passes: a registered name).
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
 
-    def __init__(self, config: ExploreConfig | None = None, surface: Surface | None = None, **options: Any) -> None:
+    def __init__(self, config: ExploreConfig | None = None, surface_object: Surface | None = None, **options: Any) -> None:
         if config is not None and options:
             raise InputError("pass either config or keyword options, not both")
         self.config = config or ExploreConfig(**options)
-        self.batch = LockstepBatch(self.config, surface)
-        self.observation_space = observation_space(self.batch.surface)
+        self.batch = LockstepBatch(self.config, surface_object)
+        self.observation_space = observation_space(self.batch.surface)  # type: ignore[assignment]
         self.action_space = spaces.Discrete(self.batch.surface.size)
         self._campaign_seed = 0
         self._trial: int | None = None

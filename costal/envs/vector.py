@@ -30,25 +30,26 @@ from costal.policies import QueryPolicy
 from costal.surfaces.base import Surface
 
 
-class ExploreVectorEnv(VectorEnv):  # type: ignore[type-arg]
+class ExploreVectorEnv(VectorEnv):
     """`num_envs` runs of Algorithm 1 in lockstep (module docstring).
 
     Args:
         num_envs: runs per batch.
         config: the options; or pass them as keywords.
-        surface: a surface object to use instead of `config.surface`.
+        surface_object: a `Surface` to use instead of building `config.surface` (which stays
+            the keyword `gymnasium.make` passes: a registered name).
     """
 
     metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, config: ExploreConfig | None = None, surface: Surface | None = None,
+    def __init__(self, num_envs: int, config: ExploreConfig | None = None, surface_object: Surface | None = None,
                  **options: Any) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
             raise InputError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
         if config is not None and options:
             raise InputError("pass either config or keyword options, not both")
         self.config = config or ExploreConfig(**options)
-        self.batch = LockstepBatch(self.config, surface)
+        self.batch = LockstepBatch(self.config, surface_object)
         self.num_envs = num_envs
         self.single_observation_space = observation_space(self.batch.surface)
         self.single_action_space = spaces.Discrete(self.batch.surface.size)

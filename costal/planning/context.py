@@ -93,14 +93,22 @@ class PlanningPolicy(Protocol):
 class RunState(Protocol):
     """What `plan_runs` reads of a loop run (`costal.loop._Run` provides it)."""
 
-    k: int
-    policy: object
-    cost_model: CostModel
-    sampled: np.ndarray
-    blocked: np.ndarray
-    samples: list[int]
-    hyper: Hyperparameters | None
-    position: np.ndarray
+    @property
+    def k(self) -> int: ...
+    @property
+    def policy(self) -> object: ...
+    @property
+    def cost_model(self) -> CostModel: ...
+    @property
+    def sampled(self) -> np.ndarray: ...
+    @property
+    def blocked(self) -> np.ndarray: ...
+    @property
+    def samples(self) -> list[int]: ...
+    @property
+    def hyper(self) -> Hyperparameters | None: ...
+    @property
+    def position(self) -> np.ndarray: ...
 
 
 def is_planner(policy: object) -> bool:
