@@ -124,8 +124,8 @@ def planning_pool(reduction: np.ndarray, cost: np.ndarray, size: int) -> np.ndar
     `size // 3` best by reduction alone not already in, in that order."""
     by_ratio = np.lexsort((np.arange(len(cost)), -per_cost(reduction, cost, 1.0)))[:size]
     by_value = np.lexsort((np.arange(len(cost)), -reduction))
-    extra = [int(i) for i in by_value if i not in set(by_ratio.tolist())][: size // 3]
-    return np.concatenate([by_ratio, np.asarray(extra, dtype=np.int64)]).astype(np.int64)
+    extra = by_value[~np.isin(by_value, by_ratio)][: size // 3]
+    return np.concatenate([by_ratio, extra]).astype(np.int64)
 
 
 @dataclass(frozen=True, kw_only=True)
