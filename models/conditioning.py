@@ -183,6 +183,7 @@ class GridColumns:
         self.points = pts.expand(posterior.X.shape[0], *pts.shape)
         self.noise = posterior.noise.clone()
         self._cross: torch.Tensor | None = None
+        self._pxx: torch.Tensor | None = None
         self._axes = _product_axes(pts, posterior.X, posterior.kernel.lengthscale)
 
     def _k_points_train(self) -> torch.Tensor:
@@ -205,6 +206,22 @@ class GridColumns:
         alpha, _ = self._alpha(at)
         return self.posterior.kernel(self.points, at) - self._k_points_train() @ alpha
 
+    def _sums(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        """`P(a, b) = sum_g k(g, a) k(g, b)`, `(B, i, j)`, from `(B, i, d)`, `(B, j, d)` axis indices."""
+        assert self._axes is not None
+        out = (self.posterior.kernel.outputscale ** 2)[:, None, None]
+        for d, table in enumerate(self._axes[0]):
+            rows = table.gather(1, a[:, :, d, None].expand(-1, -1, table.shape[2]))  # (B, i, n_d)
+            out = out * rows.gather(2, b[:, None, :, d].expand(-1, a.shape[1], -1))
+        return out
+
+    def _train_sums(self) -> torch.Tensor:
+        """`P(X, X)`, `(B, n, n)` (cached)."""
+        if self._pxx is None:
+            assert self._axes is not None
+            self._pxx = self._sums(self._axes[2], self._axes[2])
+        return self._pxx
+
     def reduction(self, candidates: torch.Tensor) -> torch.Tensor:
         """`(B, m)` point indices -> `(B, m)` total variance over all `N` points removed by one
         noisy sample at each (the definition of `GridPosterior.reduction`)."""
@@ -212,26 +229,39 @@ class GridColumns:
         if self._axes is None:
             return self._reduction_blocks(candidates)
         tables, point_axes, train_axes = self._axes
-        scale = self.posterior.kernel.outputscale ** 2
-        member = torch.arange(scale.shape[0], device=scale.device)
-
-        def sums(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:  # P(a, b), (B, i, j) from axis indices
-            out = scale[:, None, None]
-            for d, table in enumerate(tables):
-                rows = table.gather(1, a[:, :, d, None].expand(-1, -1, table.shape[2]))  # (B, i, n_d)
-                out = out * rows.gather(2, b[:, None, :, d].expand(-1, a.shape[1], -1))
-            return out
-
+        member = torch.arange(candidates.shape[0], device=candidates.device)
         cand_axes = point_axes[candidates]  # (B, m, d)
         alpha, k_train = self._alpha(self._at(candidates))  # (B, n, m)
-        own = scale[:, None]
+        own = (self.posterior.kernel.outputscale ** 2)[:, None]
         for d, table in enumerate(tables):
             own = own * table[member[:, None], cand_axes[:, :, d], cand_axes[:, :, d]]
-        cross = (sums(cand_axes, train_axes) * alpha.mT).sum(-1)
-        quad = (alpha * (sums(train_axes, train_axes) @ alpha)).sum(-2)
+        cross = (self._sums(cand_axes, train_axes) * alpha.mT).sum(-1)
+        quad = (alpha * (self._train_sums() @ alpha)).sum(-2)
         numerator = (own - 2 * cross + quad).clamp_min(0.0)
         var = (self.posterior.kernel.outputscale[:, None] - (k_train * alpha).sum(-2)).clamp_min(0.0)
         return numerator / (var + self.noise[:, None])
+
+    def pool_moments(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """What a planner over a pool of `k` points needs, without `N`-sized arrays.
+
+        Args:
+            index: `(B, k)` point indices.
+
+        Returns:
+            `Q = G' G` and `C = G[index]`, `(B, k, k)` each, for `G` the `(B, N, k)` posterior
+            covariance between all points and the pool (`columns`): grid sums of column products
+            and the pool-to-pool covariance.
+        """
+        index = index.to(torch.int64)
+        if self._axes is None:
+            cols = self.columns(index)
+            return cols.mT @ cols, cols.gather(1, index[:, :, None].expand(-1, -1, index.shape[1]))
+        at = self._at(index)
+        alpha, k_train = self._alpha(at)  # (B, n, k)
+        axes = self._axes[1][index]
+        cross = self._sums(axes, self._axes[2]) @ alpha  # (B, k, k): sum_g k(g, a) (k(g, X) alpha_b)
+        Q = self._sums(axes, axes) - cross - cross.mT + alpha.mT @ self._train_sums() @ alpha
+        return Q, self.posterior.kernel(at, at) - k_train.mT @ alpha
 
     def _reduction_blocks(self, candidates: torch.Tensor) -> torch.Tensor:
         out = []

@@ -20,8 +20,8 @@ The search (chosen for bounded cost at K = 3-5 on 441- and 625-point grids):
   unused pool member, and the `beam` extensions with the best value per cost survive (ties to
   the lexicographically first). A partial plan's conditioned covariance to the pool is the
   current one times an `(M, M)` coefficient matrix (each rank-one step subtracts a multiple of a
-  pool column), so the search works on `(M, M)` matrices: `O(K * beam * M^3)` per decision after
-  the `(N, M)` pool columns (`models.conditioning.GridColumns`);
+  pool column), so the search works on `(M, M)` matrices, `O(K * beam * M^3)` per decision,
+  from the pool's grid sums and covariance (`models.conditioning.GridColumns.pool_moments`);
 - later legs are priced by the run's cost model between hypothetical positions
   (`PlanningContext.pairwise_cost`).
 With `beam` at least the number of partial plans the search is exhaustive over the pool (tests
@@ -63,13 +63,14 @@ class Plan:
         return float(per_cost(np.array([self.removed]), np.array([self.cost]), 1.0)[0])
 
 
-def beam_plan(pool_cov: torch.Tensor, noise: float, pool: np.ndarray, pair_cost: np.ndarray, steps: int,
+def beam_plan(Q: torch.Tensor, C: torch.Tensor, noise: float, pool: np.ndarray, pair_cost: np.ndarray, steps: int,
               beam: int) -> Plan:
     """The best plan of `steps` samples from `pool` found by beam search (module docstring).
 
     Args:
-        pool_cov: `(N, M)` current posterior covariance between every grid point and the pool
-            members, float64.
+        Q: `(M, M)` grid sums `sum_g cov(g, a) cov(g, b)` over the pool members `a, b`, float64
+            (`models.conditioning.GridColumns.pool_moments`).
+        C: `(M, M)` current posterior covariance between the pool members.
         noise: observation noise variance.
         pool: `(M,)` grid indices a plan may use.
         pair_cost: `(M + 1, M)` predicted costs: row 0 from the current position, row `1 + i` from
@@ -83,13 +84,10 @@ def beam_plan(pool_cov: torch.Tensor, noise: float, pool: np.ndarray, pair_cost:
     m = len(pool)
     if m == 0 or steps < 1 or beam < 1:
         raise InputError(f"beam_plan needs a non-empty pool, steps >= 1 and beam >= 1; got {m}, {steps}, {beam}")
-    pool_t = torch.as_tensor(pool, dtype=torch.int64)
     # Every rank-one step subtracts a multiple of a pool column, so a partial plan's conditioned
-    # columns are `pool_cov @ A` for an `(M, M)` coefficient matrix `A`: the search runs on `A`,
-    # with `Q = pool_cov' pool_cov` giving the grid sums and `C` the pool-to-pool covariance.
-    Q = pool_cov.mT @ pool_cov
-    C = pool_cov[pool_t]
-    A = torch.eye(m, dtype=pool_cov.dtype)[None]  # (W, M, M)
+    # covariance to the pool is `G @ A` (`G` the current `(N, M)` columns) for an `(M, M)`
+    # coefficient matrix `A`: the search runs on `A`, with `Q = G' G` giving the grid sums.
+    A = torch.eye(m, dtype=Q.dtype)[None]  # (W, M, M)
     seqs: list[tuple[int, ...]] = [()]
     removed = np.zeros(1)
     spent = np.zeros(1)
@@ -153,10 +151,11 @@ class LookaheadPolicy:
     def select_many(self, contexts: Sequence[PlanningContext], posterior: GridColumns) -> list[int]:
         pools = [c.candidates[planning_pool(r, c.cost, self.pool)]
                  for c, r in zip(contexts, candidate_reduction(posterior, contexts))]
-        columns = posterior.columns(padded(pools))
+        Q, C = posterior.pool_moments(padded(pools))
         choices = []
         for b, (context, pool) in enumerate(zip(contexts, pools)):
-            plan = beam_plan(columns[b, :, :len(pool)], float(posterior.noise[b]), pool, context.pairwise_cost(pool),
+            k = len(pool)
+            plan = beam_plan(Q[b, :k, :k], C[b, :k, :k], float(posterior.noise[b]), pool, context.pairwise_cost(pool),
                              self.steps, self.beam)
             choices.append(int(np.searchsorted(context.candidates, plan.sequence[0])))
         return choices

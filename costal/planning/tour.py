@@ -85,20 +85,27 @@ def order_tour(pair_cost: np.ndarray) -> list[int]:
     return two_opt(nearest_neighbour(pair_cost), pair_cost)
 
 
-def joint_picks(pool_cov: torch.Tensor, pool: np.ndarray, noise: float, size: int) -> np.ndarray:
+def joint_picks(Q: torch.Tensor, C: torch.Tensor, pool: np.ndarray, noise: float, size: int) -> np.ndarray:
     """Up to `size` grid indices from `pool`, each the one removing most grid variance given the
-    earlier picks (rank-one updates of the `(N, M)` pool columns `pool_cov`; ties: lowest position)."""
-    G = pool_cov.clone()
-    pool_t = torch.as_tensor(pool, dtype=torch.int64)
-    columns = torch.arange(len(pool))
+    earlier picks (ties: lowest position).
+
+    Args:
+        Q: `(M, M)` grid sums of the pool's covariance columns (`GridColumns.pool_moments`).
+        C: `(M, M)` covariance between the pool members.
+        pool: `(M,)` grid indices.
+        noise: observation noise variance.
+        size: points to pick.
+    """
+    A = torch.eye(len(pool), dtype=Q.dtype)  # conditioned columns = current columns @ A (see lookahead)
     allowed = torch.ones(len(pool), dtype=torch.bool)
     picks = []
     for _ in range(min(size, len(pool))):
-        own = G[pool_t, columns].clamp_min(0.0) + noise
-        j = int(torch.argmax((G.square().sum(0) / own).masked_fill(~allowed, -torch.inf)))
+        CA = C @ A
+        own = CA.diagonal().clamp_min(0.0) + noise
+        j = int(torch.argmax(((A * (Q @ A)).sum(0) / own).masked_fill(~allowed, -torch.inf)))
         picks.append(int(pool[j]))
         allowed[j] = False
-        G -= G[:, j, None] * G[pool_t[j], None, :] / own[j]
+        A = A - A[:, j, None] * CA[None, j, :] / own[j]
     return np.asarray(picks, dtype=np.int64)
 
 
@@ -126,10 +133,11 @@ class TourPolicy:
     def select_many(self, contexts: Sequence[PlanningContext], posterior: GridColumns) -> list[int]:
         pools = [c.candidates[np.lexsort((np.arange(len(r)), -r))[:self.pool_size]]
                  for c, r in zip(contexts, candidate_reduction(posterior, contexts))]
-        columns = posterior.columns(padded(pools))
+        Q, C = posterior.pool_moments(padded(pools))
         choices = []
         for b, (context, pool) in enumerate(zip(contexts, pools)):
-            points = joint_picks(columns[b, :, :len(pool)], pool, float(posterior.noise[b]), self.size)
+            k = len(pool)
+            points = joint_picks(Q[b, :k, :k], C[b, :k, :k], pool, float(posterior.noise[b]), self.size)
             order = order_tour(context.pairwise_cost(points))
             choices.append(int(np.searchsorted(context.candidates, points[order[0]])))
         return choices

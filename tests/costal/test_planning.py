@@ -77,8 +77,8 @@ def test_beam_search_wide_enough_is_exhaustive_and_exact() -> None:
     pool = context.candidates[[0, 5, 17, 30, 44, 60]]
     posterior = grid_columns([context])
     pair = context.pairwise_cost(pool)
-    plan = beam_plan(posterior.columns(torch.as_tensor(pool)[None])[0], float(posterior.noise[0]), pool, pair,
-                     steps=3, beam=6 * 5 * 4)
+    Q, C = (m[0] for m in posterior.pool_moments(torch.as_tensor(pool)[None]))
+    plan = beam_plan(Q, C, float(posterior.noise[0]), pool, pair, steps=3, beam=6 * 5 * 4)
     best_score, best_seq = -np.inf, None
     for seq in itertools.permutations(range(len(pool)), 3):
         cost = pair[0, seq[0]] + pair[1 + seq[0], seq[1]] + pair[1 + seq[1], seq[2]]
@@ -89,8 +89,7 @@ def test_beam_search_wide_enough_is_exhaustive_and_exact() -> None:
     assert plan.score == pytest.approx(best_score, rel=1e-7)  # refit jitter, see above
     assert plan.removed == pytest.approx(_removed_by_refit(context, list(plan.sequence)), rel=1e-7)
     # A narrow beam still returns a valid plan of distinct pool points, no better than the optimum.
-    narrow = beam_plan(posterior.columns(torch.as_tensor(pool)[None])[0], float(posterior.noise[0]), pool, pair,
-                       steps=3, beam=2)
+    narrow = beam_plan(Q, C, float(posterior.noise[0]), pool, pair, steps=3, beam=2)
     assert len(set(narrow.sequence)) == 3 and narrow.score <= plan.score * (1 + 1e-12)
 
 
@@ -106,8 +105,9 @@ class _IndependentPosterior:
         own = self.cov.diagonal()[candidates]
         return own**2 / (own + self.noise[:, None])
 
-    def columns(self, index: torch.Tensor) -> torch.Tensor:
-        return self.cov[:, index[0]][None]
+    def pool_moments(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        cols = self.cov[:, index[0]]
+        return (cols.mT @ cols)[None], cols[index[0]][None]
 
 
 def test_lookahead_finds_the_known_best_plan_where_greedy_does_not() -> None:
@@ -129,8 +129,8 @@ def test_lookahead_finds_the_known_best_plan_where_greedy_does_not() -> None:
     assert VarianceReductionPolicy().select_many([context], stub) == [0]  # A
     assert LookaheadPolicy(steps=1).select_many([context], stub) == [0]
     assert LookaheadPolicy(steps=2).select_many([context], stub) == [1]  # B, the first step of B -> C
-    plan = beam_plan(stub.columns(torch.tensor([[1, 2, 3]]))[0], noise, candidates, context.pairwise_cost(candidates),
-                     steps=2, beam=8)
+    Q, C = (m[0] for m in stub.pool_moments(torch.tensor([[1, 2, 3]])))
+    plan = beam_plan(Q, C, noise, candidates, context.pairwise_cost(candidates), steps=2, beam=8)
     assert plan.sequence == (2, 3)
     assert plan.removed == pytest.approx(gain[2] + gain[3], rel=1e-12) and plan.cost == pytest.approx(4.5)
 
@@ -177,8 +177,8 @@ def test_tour_drives_the_first_leg_of_the_ordered_tour() -> None:
 
     for b, (context, reduction, choice) in enumerate(zip(contexts, candidate_reduction(posterior, contexts), choices)):
         pool = context.candidates[np.argsort(-reduction, kind="stable")[:policy.pool_size]]
-        points = joint_picks(posterior.columns(torch.as_tensor(pool)[None].expand(2, -1))[b], pool,
-                             float(posterior.noise[b]), 4)
+        Q, C = (m[b] for m in posterior.pool_moments(torch.as_tensor(pool)[None].expand(2, -1)))
+        points = joint_picks(Q, C, pool, float(posterior.noise[b]), 4)
         pair = context.pairwise_cost(points)
         order = order_tour(pair)
         assert route_cost(order, pair) == pytest.approx(_brute_force_route(pair)[0])  # optimal here

@@ -113,5 +113,14 @@ def test_grid_reduction_on_a_product_grid_uses_tables_and_agrees() -> None:
     candidates = torch.as_tensor(np.stack([rng.permutation(len(grid))[:40] for _ in range(3)]))
     np.testing.assert_allclose(blocks.reduction(candidates).numpy(), whole.reduction(candidates).numpy(),
                                rtol=1e-8, atol=1e-12)
+    index = candidates[:, :6]
+    columns = torch.gather(whole.cov, 2, index[:, None, :].expand(-1, len(grid), -1))
+    Q, C = blocks.pool_moments(index)
+    np.testing.assert_allclose(Q.numpy(), (columns.mT @ columns).numpy(), rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(C.numpy(), torch.gather(columns, 1, index[:, :, None].expand(-1, -1, 6)).numpy(),
+                               atol=1e-12)
     off_grid = GridColumns(FixedPosterior(X + 1e-3, hyper), grid)
     assert off_grid._axes is None
+    Q_off, C_off = off_grid.pool_moments(index)  # the blockwise path, against its own columns
+    cols_off = off_grid.columns(index)
+    np.testing.assert_allclose(Q_off.numpy(), (cols_off.mT @ cols_off).numpy(), atol=1e-12)
