@@ -125,7 +125,10 @@ def run_unit(task: UnitTask) -> UnitOutput:
 
     start, cpu_start = time.perf_counter(), time.process_time()
     previous = _torch_threads()
-    limit_threads()
+    # Only torch's own pool here: the BLAS/OpenMP variables matter before torch is imported
+    # (a worker's initializer, `limit_threads`), and setting them in an inline executor's process
+    # would change its caller's environment for good.
+    configure_threads(1)
     try:
         spec = task.config.surface(task.unit.surface)
         surface = get_surface(spec.name, **spec.options)

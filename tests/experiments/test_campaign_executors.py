@@ -44,3 +44,22 @@ def test_executor_choice():
     assert make_executor(scheduler="tcp://127.0.0.1:1").name == "dask"
     with pytest.raises(ValueError, match="--workers"):
         LocalExecutor(0)
+
+
+def test_an_inline_unit_leaves_the_callers_environment_and_threads_alone(tmp_path):
+    import os
+
+    import torch
+
+    from experiments.campaign import run_campaign
+    from experiments.executors import InlineExecutor
+    from experiments.loading import campaign_from_mapping
+
+    config = campaign_from_mapping({"name": "inline", "seed": 0, "trials": 1, "policies": ["normalized"], "budget": 2,
+                                    "mover": "kinematic", "surfaces": {"parabola": {}}, "fit": {"preset": "fast"}})
+    env = dict(os.environ)
+    threads = torch.get_num_threads()
+    summary = run_campaign(config, tmp_path / "c", executor=InlineExecutor(), progress=False, report=False)
+    assert summary.complete
+    assert dict(os.environ) == env
+    assert torch.get_num_threads() == threads
