@@ -46,6 +46,7 @@ def _reference(policy: str, trials: list[int], seed: int, surface: str = "townse
                         mover=make_mover("kinematic", s), config=config)
 
 
+@pytest.mark.multiprocess
 def test_make_from_a_bare_interpreter_registers_and_builds() -> None:
     code = ("import gymnasium as gym; env = gym.make('costal.envs:costal/Explore-v0', fit='fast', budget=2); "
             "obs, info = env.reset(seed=1); print(env.action_space, obs['variance'].shape, int(info['action_mask'].sum()))")

@@ -73,6 +73,7 @@ def test_leg_reports_where_the_rover_stopped_and_components_sum() -> None:
         assert leg.duration_s == pytest.approx(leg.trajectory[-1, 0])
 
 
+@pytest.mark.multiprocess
 def test_same_inputs_same_legs_and_parallel_matches_sequential() -> None:
     surface = get_surface("parabola")
     start = _centre(surface)

@@ -12,6 +12,7 @@ from tests.experiments import dying_task
 from tests.experiments.campaign_helpers import assert_same_results, run, tiny
 
 
+@pytest.mark.multiprocess
 @pytest.mark.parametrize("workers", [1, 2])
 def test_local_workers_match_the_in_process_reference(reference: Path, tmp_path: Path, workers: int):
     out = tmp_path / f"workers{workers}"
@@ -20,6 +21,7 @@ def test_local_workers_match_the_in_process_reference(reference: Path, tmp_path:
     assert_same_results(reference, out)
 
 
+@pytest.mark.multiprocess
 def test_dask_local_cluster_matches_the_local_executor(reference: Path, tmp_path: Path):
     distributed = pytest.importorskip("distributed")
     out = tmp_path / "dask"

@@ -6,10 +6,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
 from experiments.executors import LocalExecutor
 from experiments.results import load_results
 from tests.experiments.campaign_helpers import assert_same_results, run, tiny
+
+pytestmark = pytest.mark.multiprocess
 
 
 def _tables(root: Path) -> tuple[pd.DataFrame, pd.DataFrame]:

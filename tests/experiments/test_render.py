@@ -147,6 +147,7 @@ def test_refit_reproduces_the_recorded_rmse(kinematic_dir: Path) -> None:
     assert np.all(variances >= 0)
 
 
+@pytest.mark.multiprocess
 def test_cli_without_a_gl_context_says_what_to_install(kinematic_dir: Path, tmp_path: Path) -> None:
     import os
     import subprocess

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from rover_sim.parallel import LegPool
 from rover_sim.runs import DriveConfig, LegJob, run_job
@@ -44,6 +45,7 @@ def test_resuming_from_a_saved_state_is_bit_exact(make_world) -> None:
     assert all(_same(a, b) for a, b in zip(whole.legs, pieces))
 
 
+@pytest.mark.multiprocess
 def test_pool_workers_match_this_process(make_world) -> None:
     world = make_world(ramp(6.0))
     drive = DriveConfig()
