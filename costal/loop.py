@@ -29,7 +29,7 @@ from costal.errors import CostalError, InputError
 from costal.initialisation import WalkConfig, initial_walk
 from costal.limits import BUDGET_MAX, TRIAL_MAX, check_whole, whole_problem
 from costal.metrics import rmse, run_metrics
-from costal.movers.base import Leg, MoveRequest, Mover
+from costal.movers.base import Leg, MoveRequest, Mover, drive_constants
 from costal.planning.context import plan_runs
 from costal.policies import CandidateView, QueryPolicy, make_policy
 from costal.records import RunResult, run_id, to_frame
@@ -198,7 +198,7 @@ def run_lockstep(
             observed = surface.observe(rng)
             trials[spec.trial] = (observed, initial_walk(surface, rng, config.walk))
     runs = [
-        _Run(k, spec, policy, make_cost_model(policy.cost_model, surface), trials[spec.trial][0], surface, seed)
+        _Run(k, spec, policy, make_cost_model(policy.cost_model, surface, mover), trials[spec.trial][0], surface, seed)
         for k, (spec, policy) in enumerate(zip(specs, policies))
     ]
     _initialise(surface, runs, mover, {t: walk for t, (_, walk) in trials.items()})
@@ -217,7 +217,7 @@ def run_lockstep(
                     run.take(surface, leg, goal, "al", iteration + 1)
         if progress is not None:
             progress(iteration, budget)
-    return [_finish(surface, r, budget, config) for r in runs]
+    return [_finish(surface, r, budget, config, mover) for r in runs]
 
 
 def _initialise(surface: Surface, runs: list[_Run], mover: Mover, walks: dict[int, list[int]]) -> None:
@@ -312,12 +312,13 @@ def _request(surface: Surface, run: _Run, goal: int) -> MoveRequest:
     return MoveRequest(run.k, run.position, goal_xy, waypoints)
 
 
-def _flat_width_energy(surface: Surface) -> float:
-    """Energy of driving one grid width on flat ground: scales energy to convergence like d_c."""
-    return TerrainEnergyCost(surface).unit_cost() * surface.width / surface.dx
+def _flat_width_energy(surface: Surface, mover: Mover | None = None) -> float:
+    """Energy of driving one grid width on flat ground for the rover `mover` drives (the default
+    rover's when it declares none): scales energy to convergence like d_c."""
+    return TerrainEnergyCost(surface, drive=drive_constants(mover)).unit_cost() * surface.width / surface.dx
 
 
-def _finish(surface: Surface, run: _Run, budget: int, config: LoopConfig) -> RunResult:
+def _finish(surface: Surface, run: _Run, budget: int, config: LoopConfig, mover: Mover | None = None) -> RunResult:
     records = to_frame(run.rows)
     if run.error is not None:
         return RunResult(run_id=run.identity["run_id"], records=records, metrics=None, trajectories=run.trajectories, error=run.error)  # type: ignore[arg-type]
@@ -328,6 +329,6 @@ def _finish(surface: Surface, run: _Run, budget: int, config: LoopConfig) -> Run
         scored[column].to_numpy(),
         planar_steps=spent[:, 0], legacy_steps=spent[:, 1], path_m=spent[:, 2], energy_J=spent[:, 3],
         width=surface.width, normalising_range=surface.normalising_range, i_max=budget,
-        energy_scale_J=_flat_width_energy(surface), settling=config.compat.settling,
+        energy_scale_J=_flat_width_energy(surface, mover), settling=config.compat.settling,
     )
     return RunResult(run_id=run.identity["run_id"], records=records, metrics=metrics, trajectories=run.trajectories)  # type: ignore[arg-type]

@@ -12,7 +12,10 @@
 Energy-aware variants use an energy cost model (`costal.costs`): ``energy-normalized`` is
 `argmax sigma^2 / E(x)`, ``energy-constrained:B`` keeps candidates whose predicted energy is within
 `B` times the energy of one flat grid step. Any policy takes a cost model with ``@NAME``, e.g.
-``cost-weighted:0.5@terrain`` or ``energy-normalized@learned`` (default ``learned``).
+``cost-weighted:0.5@terrain`` or ``energy-normalized@learned`` (default ``learned``), and the
+model's options with ``@NAME(KEY=VALUE,...)``, e.g. ``energy-normalized@learned(min_legs=4)`` (the
+learned model's warm-up legs; `costal.costs.spec`). The energy models are bound to the run's
+mover: they price moves for the rover that drives (its `[mover.options]`).
 
 A policy sees only a `CandidateView` (the learner's prediction restricted to the candidates)
 and a `(m,)` cost array; the horizon and exponent are constructor arguments. Ties break to the
@@ -256,18 +259,19 @@ PAPER_POLICIES = (
 
 
 def make_policy(spec: str, compat: Compat | None = None) -> QueryPolicy:
-    """Build a policy from its CLI spec, e.g. ``"constrained:2"`` or ``"normalized@terrain"``.
+    """Build a policy from its CLI spec, e.g. ``"constrained:2"``, ``"normalized@terrain"`` or
+    ``"energy-normalized@learned(min_legs=4)"`` (cost-model options, written back canonically).
 
     Raises:
         InputError: unknown policy or cost model name (listing the options) or a bad parameter.
     """
-    from costal.costs import COST_MODELS
+    from costal.costs import canonical_cost_spec
 
     body, at, cost = spec.strip().partition("@")
     name, sep, param = body.partition(":")
     policy = POLICIES.get(name).factory(param if sep else None, compat or Compat())
     if at:
-        COST_MODELS.get(cost)
+        cost = canonical_cost_spec(cost)
         policy = replace(policy, cost_model=cost, spec=f"{policy.spec}@{cost}")  # type: ignore[type-var]
     return policy
 

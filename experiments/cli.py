@@ -15,6 +15,7 @@ This module imports nothing heavy: the ``costal`` parser loads it just to list c
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -94,7 +95,8 @@ def _whole_numbers(args: argparse.Namespace) -> None:
 def _split(text: str | None) -> list[str] | None:
     if text is None:
         return None
-    items = [t.strip() for t in text.split(",") if t.strip()]
+    # Commas inside parentheses separate cost-model options (``@learned(a=1,b=2)``), not items.
+    items = [t.strip() for t in re.split(r",(?![^()]*\))", text) if t.strip()]
     if not items:
         raise InputError(f"expected a comma-separated list, got {text!r}")
     return items

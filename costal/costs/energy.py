@@ -1,7 +1,8 @@
 """Energy cost models: a physics estimate over the known terrain, and one learned from legs.
 
-`TerrainEnergyCost` predicts the battery energy of a move with the rover's own constants
-(`rover_sim.params.RoverParams`): wheel work against rolling resistance and gravity, segment by
+`TerrainEnergyCost` predicts the battery energy of a move with the constants of the rover that
+drives (`costal.movers.base.DriveConstants`: its `RoverParams`, controller, terrain friction and
+world scale; the default rover's when the mover declares none): wheel work against rolling resistance and gravity, segment by
 segment with no regeneration (`RouteProfile.positive_work_J`), divided by the drivetrain
 efficiency; copper losses `4 I^2 R t` at the cruise speed for the average tractive force; a
 skid-steer turning term `m g (mu b / 2 + C_rr w / 2) |dpsi| / eta` (lateral scrubbing of wheels
@@ -23,7 +24,7 @@ from scipy.optimize import nnls
 
 from costal.costs.features import SAMPLES_PER_MOVE, RouteProfile, final_heading, straight_profiles
 from costal.errors import InputError
-from costal.movers.base import Leg
+from costal.movers.base import DriveConstants, Leg
 from costal.surfaces.base import Surface
 from rover_sim.controller import ControllerConfig
 from rover_sim.params import GRAVITY_MPS2, RoverParams
@@ -53,6 +54,11 @@ class EnergyConstants:
     track_m: float
     idle_power_W: float
     ground_friction: float
+
+    @classmethod
+    def from_drive(cls, drive: DriveConstants) -> "EnergyConstants":
+        """The constants of the rover a mover drives with."""
+        return cls.from_rover(drive.params, drive.controller, drive.terrain)
 
     @classmethod
     def from_rover(
@@ -98,13 +104,23 @@ class TerrainEnergyCost:
     name = "terrain"
     unit = "J"
 
-    def __init__(self, surface: Surface, params: RoverParams | None = None) -> None:
+    def __init__(self, surface: Surface, *, drive: DriveConstants | None = None) -> None:
+        """Args:
+        surface: the surface the run explores.
+        drive: the constants of the mover that drives (None: the default rover).
+        """
         self.surface = surface
-        self.k = EnergyConstants.from_rover(params)
+        self.drive = drive or DriveConstants()
+        self.scale = self.drive.world_scale or surface.world_scale
+        self.k = EnergyConstants.from_drive(self.drive)
         self.heading: float | None = None
 
     def predict(self, start_xy: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-        return self.estimate(straight_profiles(self.surface, start_xy, candidates, self.heading))
+        return self.estimate(self.profiles(start_xy, candidates, self.heading))
+
+    def profiles(self, start_xy: np.ndarray, candidates: np.ndarray, heading_rad: float | None) -> RouteProfile:
+        """Straight-move profiles over the surface in this model's world scale."""
+        return straight_profiles(self.surface, start_xy, candidates, heading_rad, self.scale)
 
     def estimate(self, profile: RouteProfile) -> np.ndarray:
         """`(m,)` electrical energy of the moves described by `profile`, joules."""
@@ -123,7 +139,7 @@ class TerrainEnergyCost:
 
     def unit_cost(self) -> float:
         """Energy of one grid step straight ahead on flat ground."""
-        length = self.surface.dx * self.surface.world_scale.horizontal_m
+        length = self.surface.dx * self.scale.horizontal_m
         ds = np.full((1, SAMPLES_PER_MOVE), length / SAMPLES_PER_MOVE)
         return float(self.estimate(RouteProfile(ds=ds, dz=np.zeros_like(ds), turn_rad=np.zeros(1)))[0])
 
@@ -134,16 +150,26 @@ class LearnedEnergyCost:
     name = "learned"
     unit = "J"
 
-    def __init__(self, surface: Surface, params: RoverParams | None = None, min_legs: int = 6) -> None:
-        if min_legs < 2:
-            raise InputError(f"learned cost: min_legs must be >= 2, got {min_legs}")
-        self.fallback = TerrainEnergyCost(surface, params)
+    def __init__(self, surface: Surface, *, drive: DriveConstants | None = None, min_legs: int = 6) -> None:
+        """Args:
+        surface: the surface the run explores.
+        drive: the constants of the mover that drives (None: the default rover).
+        min_legs: measured legs before the regression replaces the terrain model (warm-up), >= 2.
+        """
+        self.check_options(min_legs=min_legs)
+        self.fallback = TerrainEnergyCost(surface, drive=drive)
         self.surface = surface
         self.min_legs = min_legs
         self.X: list[np.ndarray] = []
         self.y: list[float] = []
         self.weights: np.ndarray | None = None
         self.relative_errors: list[float] = []
+
+    @staticmethod
+    def check_options(*, min_legs: int = 6) -> None:
+        """Raise `InputError` unless the options are valid (checked when a policy spec is read)."""
+        if isinstance(min_legs, bool) or not isinstance(min_legs, (int, np.integer)) or min_legs < 2:
+            raise InputError(f"learned cost: min_legs must be a whole number >= 2, got {min_legs!r}")
 
     @property
     def fitted(self) -> bool:
@@ -155,13 +181,13 @@ class LearnedEnergyCost:
     def predict(self, start_xy: np.ndarray, candidates: np.ndarray) -> np.ndarray:
         if self.weights is None:
             return self.fallback.predict(start_xy, candidates)
-        profile = straight_profiles(self.surface, start_xy, candidates, self.fallback.heading)
+        profile = self.fallback.profiles(start_xy, candidates, self.fallback.heading)
         return self._design(profile.features()) @ self.weights
 
     def update(self, leg: Leg) -> None:
         start = np.asarray(leg.start_xy, dtype=float)
         end = np.asarray(leg.end_xy, dtype=float)
-        profile = straight_profiles(self.surface, start, end[None, :], self.fallback.heading)
+        profile = self.fallback.profiles(start, end[None, :], self.fallback.heading)
         if np.isfinite(leg.energy_J) and profile.path_m[0] > 0:
             predicted = float(self.predict(start, end[None, :])[0])
             if leg.energy_J > 0:

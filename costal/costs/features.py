@@ -9,7 +9,7 @@ per-segment positive work `max(0, C_rr m g ds + m g dz)` is accumulated by
 climbing is paid, descent is not returned (no regeneration) and cannot pay for rolling beyond
 what it supplies segment by segment.
 
-All lengths are world metres through the surface's `WorldScale`.
+All lengths are world metres through a `WorldScale` (the mover's; by default the surface's).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from costal.surfaces.base import Surface
+from rover_sim.scale import WorldScale
 
 SAMPLES_PER_MOVE = 24  # elevation samples along each candidate segment
 FEATURE_NAMES = ("path_m", "ascent_m", "descent_m", "turn_rad")
@@ -67,14 +68,16 @@ class RouteProfile:
         return mass_kg * g * (crr + slope_sin)
 
 
-def straight_profiles(surface: Surface, start_xy: np.ndarray, candidates: np.ndarray, heading_rad: float | None) -> RouteProfile:
-    """Profiles of straight moves from `(2,)` `start_xy` to each of `(m, 2)` `candidates` (native)."""
+def straight_profiles(surface: Surface, start_xy: np.ndarray, candidates: np.ndarray, heading_rad: float | None,
+                      scale: WorldScale | None = None) -> RouteProfile:
+    """Profiles of straight moves from `(2,)` `start_xy` to each of `(m, 2)` `candidates` (native),
+    in world metres through `scale` (None: the surface's default `WorldScale`)."""
     start = np.asarray(start_xy, dtype=float)
     goals = np.atleast_2d(np.asarray(candidates, dtype=float))
     t = np.linspace(0.0, 1.0, SAMPLES_PER_MOVE + 1)
     xy = start + t[None, :, None] * (goals - start)[:, None, :]  # (m, k+1, 2)
     z = surface.elevation_at(xy.reshape(-1, 2)).reshape(xy.shape[:2])
-    scale = surface.world_scale
+    scale = scale or surface.world_scale
     planar = np.linalg.norm(scale.to_world_xy(goals - start), axis=1)
     ds = np.repeat((planar / SAMPLES_PER_MOVE)[:, None], SAMPLES_PER_MOVE, axis=1)
     dz = np.diff(scale.to_world_z(z), axis=1)

@@ -17,11 +17,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from costal.costs.energy import TerrainEnergyCost
-from costal.costs.features import straight_profiles, turn_angles
+from costal.costs.features import turn_angles
 from costal.errors import InputError
-from costal.movers.base import Leg
+from costal.movers.base import DriveConstants, Leg
 from costal.surfaces.base import Surface
-from rover_sim.params import RoverParams
 
 _OFFSETS = [(di, dj) for di in range(-2, 3) for dj in range(-2, 3)
             if (di, dj) != (0, 0) and max(abs(di), abs(dj)) == 1 or {abs(di), abs(dj)} == {1, 2}]
@@ -54,7 +53,7 @@ class RoutePlanner:
         weights = np.empty(src_all.size)
         for start in np.unique(src_all):  # one vectorised estimate per source node
             mask = src_all == start
-            profile = straight_profiles(self.surface, self.nodes[start], self.nodes[dst_all[mask]], None)
+            profile = energy.profiles(self.nodes[start], self.nodes[dst_all[mask]], None)
             weights[mask] = energy.estimate(profile)
         # Dijkstra needs strictly positive weights to keep zero-cost edges as edges.
         weights = np.maximum(weights, 1e-9)
@@ -100,9 +99,21 @@ class RouteEnergyCost:
     name = "route"
     unit = "J"
 
-    def __init__(self, surface: Surface, params: RoverParams | None = None, refine: int = 2) -> None:
-        self.energy = TerrainEnergyCost(surface, params)
+    def __init__(self, surface: Surface, *, drive: DriveConstants | None = None, refine: int = 2) -> None:
+        """Args:
+        surface: the surface the run explores.
+        drive: the constants of the mover that drives (None: the default rover).
+        refine: planning-grid refinement of the sample grid, a whole number >= 1.
+        """
+        self.check_options(refine=refine)
+        self.energy = TerrainEnergyCost(surface, drive=drive)
         self.planner = RoutePlanner(surface, self.energy, refine=refine)
+
+    @staticmethod
+    def check_options(*, refine: int = 2) -> None:
+        """Raise `InputError` unless the options are valid (checked when a policy spec is read)."""
+        if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 1:
+            raise InputError(f"route planning: refine must be a whole number >= 1, got {refine!r}")
 
     def predict(self, start_xy: np.ndarray, candidates: np.ndarray) -> np.ndarray:
         dist, _, _ = self.search_from(start_xy)

@@ -23,7 +23,7 @@ from costal.costs import TerrainEnergyCost, make_cost_model
 from costal.costs.features import final_heading
 from costal.errors import InputError
 from costal.loop import LoopConfig, RunSpec, _finish, _fit_and_score, _initialise, _move_all, _pick, _request, _Run
-from costal.movers import MOVERS, make_mover
+from costal.movers import MOVERS, drive_constants, make_mover
 from costal.planning.context import plan_runs
 from costal.policies import QueryPolicy
 from costal.records import RunResult
@@ -74,9 +74,9 @@ class ExploreConfig:
         if self.fit not in PRESETS:
             raise InputError(f"unknown fitting preset {self.fit!r}; choose one of: {', '.join(sorted(PRESETS))}")
         MOVERS.get(self.mover)
-        from costal.costs import COST_MODELS
+        from costal.costs import check_cost_spec
 
-        COST_MODELS.get(self.cost_model)
+        check_cost_spec(self.cost_model)
 
     def loop(self) -> LoopConfig:
         """The loop options these settings stand for."""
@@ -98,7 +98,7 @@ class LockstepBatch:
         self.budget = self.loop.budget_for(self.surface)
         self.mover = make_mover(config.mover, self.surface)
         self.learner = GPLearner(self.loop.fit)
-        self._estimate = TerrainEnergyCost(self.surface)  # for movers that measure no energy
+        self._estimate = TerrainEnergyCost(self.surface, drive=drive_constants(self.mover))  # for movers that measure no energy
         self.runs: list[_Run] = []
         self.iteration = 0
         self.seed = 0
@@ -115,7 +115,7 @@ class LockstepBatch:
             observed = self.surface.observe(rng)
             walks[int(trial)] = initial_walk(self.surface, rng, self.loop.walk)
             spec = RunSpec(policy=self.config.policy, trial=int(trial))
-            run = _Run(k, spec, None, make_cost_model(self.config.cost_model, self.surface), observed,  # type: ignore[arg-type]
+            run = _Run(k, spec, None, make_cost_model(self.config.cost_model, self.surface, self.mover), observed,  # type: ignore[arg-type]
                        self.surface, self.seed)
             self.runs.append(run)
         _initialise(self.surface, self.runs, self.mover, walks)
@@ -209,4 +209,4 @@ class LockstepBatch:
 
     def finish(self, run: _Run) -> RunResult:
         """The run's records and metrics, as `run_lockstep` returns them."""
-        return _finish(self.surface, run, self.budget, self.loop)
+        return _finish(self.surface, run, self.budget, self.loop, self.mover)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from costal.movers.base import Leg, MoveRequest, Mover, SequentialMoves
+from costal.movers.base import DeclaresDrive, DriveConstants, Leg, MoveRequest, Mover, SequentialMoves, drive_constants
 from costal.movers.kinematic import KinematicConfig, KinematicMover
 from costal.registry import Registry
 from costal.surfaces.base import Surface
@@ -35,4 +35,4 @@ def make_mover(name: str, surface: Surface, **options: Any) -> Mover:
     return MOVERS.get(name).factory(surface, **options)
 
 
-__all__ = ["MOVERS", "KinematicConfig", "KinematicMover", "Leg", "MoveRequest", "Mover", "SequentialMoves", "make_mover"]
+__all__ = ["MOVERS", "DeclaresDrive", "DriveConstants", "KinematicConfig", "KinematicMover", "Leg", "MoveRequest", "Mover", "SequentialMoves", "drive_constants", "make_mover"]

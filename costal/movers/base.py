@@ -5,6 +5,11 @@ what the move actually cost; `move_many` lets a batch of legs (one per run of a 
 run in parallel where the mover can. Positions are native planar units; costs are metres,
 joules and seconds in the world frame given by the surface's `WorldScale`.
 
+A mover may declare the constants it drives with (`DeclaresDrive.drive_constants`, a
+`DriveConstants`): cost models of its runs are built with them (`costal.costs.make_cost_model`),
+so they price moves for the rover that drives. A mover that declares none (the kinematic one)
+gets cost models for the default rover.
+
 Legs that fail (`ok=False`, e.g. a stuck rover) end where the agent really stopped: `end_xy`.
 """
 
@@ -16,6 +21,12 @@ from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from costal.errors import InputError
+from rover_sim.controller import ControllerConfig
+from rover_sim.params import RoverParams
+from rover_sim.scale import WorldScale
+from rover_sim.terrain import TerrainConfig
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -72,6 +83,42 @@ class Mover(Protocol):
     def move(self, slot: int, start_xy: np.ndarray, goal_xy: np.ndarray, waypoints: np.ndarray | None = None) -> Leg: ...
 
     def move_many(self, requests: Sequence[MoveRequest]) -> list[Leg]: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class DriveConstants:
+    """The constants a mover drives with, as far as cost models need them.
+
+    Args:
+        params: the rover's physical parameters (mass, rolling resistance, motors, geometry).
+        controller: the waypoint controller (cruise speed, m/s; turn rate, rad/s).
+        terrain: heightfield settings (ground friction).
+        world_scale: metres per native unit; None: the surface's default `WorldScale`.
+    """
+
+    params: RoverParams = field(default_factory=RoverParams)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    world_scale: WorldScale | None = None
+
+    def __post_init__(self) -> None:
+        for name, kind in (("params", RoverParams), ("controller", ControllerConfig), ("terrain", TerrainConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise InputError(f"DriveConstants {name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+        if self.world_scale is not None and not isinstance(self.world_scale, WorldScale):
+            raise InputError(f"DriveConstants world_scale must be a WorldScale or None, got {type(self.world_scale).__name__}")
+
+
+@runtime_checkable
+class DeclaresDrive(Protocol):
+    """A mover that tells cost models the constants it drives with (optional for movers)."""
+
+    def drive_constants(self) -> DriveConstants: ...
+
+
+def drive_constants(mover: object | None) -> DriveConstants:
+    """The constants `mover` drives with: its declaration, or the default rover's."""
+    return mover.drive_constants() if isinstance(mover, DeclaresDrive) else DriveConstants()
 
 
 class SequentialMoves(ABC):

@@ -44,7 +44,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from costal.errors import InputError, SimulationError
-from costal.movers.base import Leg, MoveRequest
+from costal.movers.base import DriveConstants, Leg, MoveRequest
 from costal.surfaces.base import Surface
 from rover_sim.controller import ControllerConfig
 from rover_sim.drive import LegLimits, LegResult, SimulationDiverged
@@ -124,6 +124,11 @@ class RoverMover:
     def describe(self) -> str:
         """The world scale and the terrain's slope distribution, one line each."""
         return f"world scale: {self.scale.describe()}\nterrain: {self.slopes().describe()}"
+
+    def drive_constants(self) -> DriveConstants:
+        """The rover's parameters, controller, terrain settings and world scale (for cost models)."""
+        return DriveConstants(params=self.params, controller=self.drive.controller, terrain=self.terrain_config,
+                              world_scale=self.scale)
 
     def slopes(self) -> SlopeReport:
         """Slope distribution of the terrain over the sample grid."""
