@@ -8,10 +8,11 @@ from costal.movers import make_mover
 from costal.surfaces import get_surface
 
 
-def drive(surface_name, seed, legs, models):
-    """Random 1-3 dx moves; returns (predictions per model, measured energies) for ok legs."""
+def drive(surface_name, seed, legs, models, mover=None):
+    """Random 1-3 dx moves (by `mover`, default: the default rover); returns (predictions per
+    model, measured energies) for ok legs."""
     s = get_surface(surface_name)
-    mover = make_mover("rover", s)
+    mover = mover or make_mover("rover", s)
     rng = np.random.default_rng(seed)
     pos = s.points[s.size // 2 + 3]
     predicted = {name: [] for name in models}
