@@ -46,8 +46,8 @@ class ExploreConfig:
         mover: ``kinematic`` or ``rover`` (any registered mover).
         fit: learner fitting preset, ``paper``, ``faithful`` or ``fast``.
         budget: active-learning steps per episode; None = the surface's `int(N / 4)`.
-        cost_model: the runs' cost model (what policy agents price moves with; ``route`` also
-            plans the driven route).
+        cost_model: the runs' cost model spec, options included (``learned(min_legs=4)``): what
+            policy agents price moves with, bound to the mover; ``route`` also plans the driven route.
         reward: ``variance`` (drop of the grid's mean posterior variance after the step's refit)
             or ``rmse`` (drop of the RMSE against the truth, privileged information).
         energy_weight: `lambda >= 0`; the reward subtracts `lambda * leg energy`, joules.
@@ -74,9 +74,10 @@ class ExploreConfig:
         if self.fit not in PRESETS:
             raise InputError(f"unknown fitting preset {self.fit!r}; choose one of: {', '.join(sorted(PRESETS))}")
         MOVERS.get(self.mover)
-        from costal.costs import check_cost_spec
+        from costal.costs import canonical_cost_spec
 
-        check_cost_spec(self.cost_model)
+        # Canonical, as a policy spec writes it (``learned(min_legs=4)``), so the two compare equal.
+        object.__setattr__(self, "cost_model", canonical_cost_spec(self.cost_model))
 
     def loop(self) -> LoopConfig:
         """The loop options these settings stand for."""
