@@ -28,6 +28,15 @@ def test_overrides_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFix
     assert "1 surface(s) x 2 policies x 1 trial(s) = 2 runs" in out and "mover kinematic" in out
 
 
+def test_policies_with_cost_model_options_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    base = ["campaign", "--preset", "quick", "--mover", "kinematic", "--trials", "1", "--surfaces", "parabola", "--dry-run"]
+    assert main([*base, "--policies", "conventional,energy-normalized@learned(min_legs=4)", "--out", str(tmp_path / "a")]) == 0
+    assert "1 surface(s) x 2 policies x 1 trial(s) = 2 runs" in capsys.readouterr().out
+    # A comma inside the parentheses separates options, not policies: the spec reaches the cost model whole.
+    assert main([*base, "--policies", "conventional,energy-normalized@learned(min_legs=4,warmup=2)", "--out", str(tmp_path / "b")]) == 2
+    assert "cost model 'learned' has no option(s) ['warmup']; its options: min_legs" in capsys.readouterr().err
+
+
 def test_fit_override_replaces_the_preset_and_its_overrides(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
     toml = tmp_path / "tiny.toml"
     toml.write_text(TINY_TOML)  # [fit] preset = "paper" with iterations = 10
