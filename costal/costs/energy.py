@@ -2,16 +2,17 @@
 
 `TerrainEnergyCost` predicts the battery energy of a move with the constants of the rover that
 drives (`costal.movers.base.DriveConstants`: its `RoverParams`, controller, terrain friction and
-world scale; the default rover's when the mover declares none): wheel work against rolling resistance and gravity, segment by
-segment with no regeneration (`RouteProfile.positive_work_J`), divided by the drivetrain
-efficiency; copper losses `4 I^2 R t` at the cruise speed for the average tractive force; a
-skid-steer turning term `m g (mu b / 2 + C_rr w / 2) |dpsi| / eta` (lateral scrubbing of wheels
-half a wheelbase `b` from the turning centre, plus rolling over half the track `w`); and idle
-power over the duration.
+world scale; the default rover's when the mover declares none): wheel work against rolling
+resistance and gravity, segment by segment with no regeneration (`RouteProfile.positive_work_J`),
+divided by the drivetrain efficiency; copper losses `4 I^2 R t` at the cruise speed for the
+average tractive force; a skid-steer turning term `m g (mu b / 2 + C_rr w / 2) |dpsi| / eta`
+(lateral scrubbing of wheels half a wheelbase `b` from the turning centre, plus rolling over half
+the track `w`); and idle power over the duration.
 
 `LearnedEnergyCost` regresses measured leg energy on the route features `(1, path, ascent,
 descent, turn)` with non-negative least squares, refit after every measured leg of its run. Until
-it has `min_legs` legs with measured energy it predicts with the terrain model. Its calibration
+it has `min_legs` legs with measured energy (default 6; a policy spec sets it with
+``@learned(min_legs=4)``) it predicts with the terrain model. Its calibration
 error is prequential: each leg is predicted before it is learned from.
 """
 

@@ -4,7 +4,8 @@ A policy spec names its cost model after ``@`` (``energy-normalized@learned(min_
 cost-model options travel with the policy spec into campaign files, run ids and records. Values
 are whole numbers, decimals, or ``true``/``false``; keys are the model factory's keyword options
 (``min_legs`` of ``learned``, ``refine`` of ``route``). `canonical` writes a spec back with keys
-sorted and no spaces, so equal options give one run id (and one `costal.store.slug` file name).
+sorted and no spaces: the form a policy's `spec` and `cost_model` carry. Every character of a
+spec maps to a file name through `costal.store.slug` (``learned-min_legs-4``).
 """
 
 from __future__ import annotations
@@ -40,8 +41,6 @@ def parse_cost_spec(spec: str) -> tuple[str, dict[str, Any]]:
         if key in options or key in _RESERVED:
             raise InputError(f"cost model spec {spec!r}: option {key!r} is {'repeated' if key in options else 'set by the mover'}")
         options[key] = _value(spec, key, text)
-    if not options:
-        raise InputError(f"cost model spec {spec!r}: empty options; write {name!r} alone")
     return name, options
 
 
