@@ -23,7 +23,7 @@ from costal.costs import TerrainEnergyCost, make_cost_model
 from costal.costs.features import final_heading
 from costal.errors import InputError
 from costal.loop import LoopConfig, RunSpec, _finish, _fit_and_score, _initialise, _move_all, _pick, _request, _Run
-from costal.movers import MOVERS, make_mover
+from costal.movers import MOVERS, drive_constants, make_mover
 from costal.planning.context import plan_runs
 from costal.policies import QueryPolicy
 from costal.records import RunResult
@@ -46,8 +46,8 @@ class ExploreConfig:
         mover: ``kinematic`` or ``rover`` (any registered mover).
         fit: learner fitting preset, ``paper``, ``faithful`` or ``fast``.
         budget: active-learning steps per episode; None = the surface's `int(N / 4)`.
-        cost_model: the runs' cost model (what policy agents price moves with; ``route`` also
-            plans the driven route).
+        cost_model: the runs' cost model spec, options included (``learned(min_legs=4)``): what
+            policy agents price moves with, bound to the mover; ``route`` also plans the driven route.
         reward: ``variance`` (drop of the grid's mean posterior variance after the step's refit)
             or ``rmse`` (drop of the RMSE against the truth, privileged information).
         energy_weight: `lambda >= 0`; the reward subtracts `lambda * leg energy`, joules.
@@ -74,9 +74,10 @@ class ExploreConfig:
         if self.fit not in PRESETS:
             raise InputError(f"unknown fitting preset {self.fit!r}; choose one of: {', '.join(sorted(PRESETS))}")
         MOVERS.get(self.mover)
-        from costal.costs import COST_MODELS
+        from costal.costs import canonical_cost_spec
 
-        COST_MODELS.get(self.cost_model)
+        # Canonical, as a policy spec writes it (``learned(min_legs=4)``), so the two compare equal.
+        object.__setattr__(self, "cost_model", canonical_cost_spec(self.cost_model))
 
     def loop(self) -> LoopConfig:
         """The loop options these settings stand for."""
@@ -98,7 +99,7 @@ class LockstepBatch:
         self.budget = self.loop.budget_for(self.surface)
         self.mover = make_mover(config.mover, self.surface)
         self.learner = GPLearner(self.loop.fit)
-        self._estimate = TerrainEnergyCost(self.surface)  # for movers that measure no energy
+        self._estimate = TerrainEnergyCost(self.surface, drive=drive_constants(self.mover))  # for movers that measure no energy
         self.runs: list[_Run] = []
         self.iteration = 0
         self.seed = 0
@@ -115,7 +116,7 @@ class LockstepBatch:
             observed = self.surface.observe(rng)
             walks[int(trial)] = initial_walk(self.surface, rng, self.loop.walk)
             spec = RunSpec(policy=self.config.policy, trial=int(trial))
-            run = _Run(k, spec, None, make_cost_model(self.config.cost_model, self.surface), observed,  # type: ignore[arg-type]
+            run = _Run(k, spec, None, make_cost_model(self.config.cost_model, self.surface, self.mover), observed,  # type: ignore[arg-type]
                        self.surface, self.seed)
             self.runs.append(run)
         _initialise(self.surface, self.runs, self.mover, walks)
@@ -209,4 +210,4 @@ class LockstepBatch:
 
     def finish(self, run: _Run) -> RunResult:
         """The run's records and metrics, as `run_lockstep` returns them."""
-        return _finish(self.surface, run, self.budget, self.loop)
+        return _finish(self.surface, run, self.budget, self.loop, self.mover)
