@@ -63,8 +63,14 @@ def _campaign(tmp_path: Path) -> tuple[subprocess.Popen[bytes], Path]:
     out = tmp_path / "out"
     command = [sys.executable, "-m", "experiments", "campaign", str(toml), "--out", str(out), "--workers", "2",
                "--no-progress", "--no-report"]
+    # A shell without job control starts background jobs with SIGINT ignored, and Python keeps an
+    # ignored SIGINT ignored: give the campaign the default disposition a terminal's job has.
     return subprocess.Popen(command, cwd=REPO, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE), out
+                            stderr=subprocess.PIPE, preexec_fn=_default_sigint), out
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _running_with_workers(proc: subprocess.Popen[bytes], out: Path) -> dict[int, str]:
