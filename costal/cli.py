@@ -121,7 +121,7 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 def _model_errors() -> tuple[type[BaseException], ...]:
     """`models` errors that escaped a handler: input problems (2) or numerical failures (4)."""
     try:
-        from models.errors import ModelError
+        from costal._dist.models.errors import ModelError
     except ImportError:  # pragma: no cover - models is part of this distribution
         return ()
     return (ModelError,)

@@ -85,7 +85,7 @@ def loop_config(args: argparse.Namespace) -> LoopConfig:
     """`LoopConfig` from the shared loop options."""
     from costal.compat import Compat
     from costal.loop import LoopConfig
-    from models import PRESETS
+    from costal._dist.models import PRESETS
 
     if args.fit not in PRESETS:
         raise InputError(f"unknown fitting preset {args.fit!r}; choose one of: {', '.join(sorted(PRESETS))}")
@@ -108,7 +108,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from costal.surfaces import get_surface
 
     config = loop_config(args)
-    from models import configure_threads
+    from costal._dist.models import configure_threads
 
     policies = list(args.policies or DEFAULT_POLICIES)
     if args.trials * len(policies) > RUN_BATCH_MAX:

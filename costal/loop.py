@@ -35,7 +35,7 @@ from costal.policies import CandidateView, QueryPolicy, make_policy
 from costal.records import RunResult, run_id, to_frame
 from costal.seeding import trial_generator
 from costal.surfaces.base import Surface
-from models import FitConfig, GPLearner, Hyperparameters, Learner, ModelFitError, PAPER
+from costal._dist.models import FitConfig, GPLearner, Hyperparameters, Learner, ModelFitError, PAPER
 
 ProgressFn = Callable[[int, int], None]
 

@@ -1,6 +1,6 @@
 """``python -m experiments campaign|report ...`` (see `experiments.cli.main`)."""
 
-from experiments.cli import main
+from .cli import main
 
 # Guarded: spawned worker processes import this module as ``__mp_main__`` and must not run it.
 if __name__ == "__main__":

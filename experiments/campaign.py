@@ -36,12 +36,12 @@ from costal.store import Manifest, RunKey, RunState, Session, UnitEntry
 from costal.store.files import sha256
 from costal.store.manifest import now
 from costal.store.runs import FORMAT, parquet_bytes
-from experiments.config import CampaignConfig
-from experiments.executors import Executor, make_executor
-from experiments.preflight import Prepared, prepare
-from experiments.store import CampaignStore
-from experiments.surfaces import grid_frame
-from experiments.units import UnitOutput, UnitTask, WorkUnit, plan_units, run_unit
+from .config import CampaignConfig
+from .executors import Executor, make_executor
+from .preflight import Prepared, prepare
+from .store import CampaignStore
+from .surfaces import grid_frame
+from .units import UnitOutput, UnitTask, WorkUnit, plan_units, run_unit
 
 Log = Callable[[str], None]
 
@@ -148,7 +148,7 @@ def run_campaign(
         store.write_manifest(_stamped(manifest))
         complete = manifest.count("ok") + manifest.count("failed") == config.run_count
         written = _report(store, log) if report and complete else []
-        from experiments.render_hook import run_render_hook
+        from .render_hook import run_render_hook
 
         rendered = run_render_hook(config, store, log)
     finally:
@@ -251,7 +251,7 @@ def _store_unit(store: CampaignStore, prepared: Prepared, manifest: Manifest, un
 
 
 def _report(store: CampaignStore, log: Log) -> list[Path]:
-    from experiments.report import write_report
+    from .report import write_report
 
     return write_report(store.root, locked=True)
 

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 from costal.errors import InputError
 
 if TYPE_CHECKING:
-    from experiments.config import CampaignConfig
+    from .config import CampaignConfig
 
 
 def add_campaign_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -102,7 +102,7 @@ def _split(text: str | None) -> list[str] | None:
 
 def load_from_args(args: argparse.Namespace) -> CampaignConfig:
     """The campaign named by CONFIG or --preset, with the command-line overrides applied."""
-    from experiments.loading import load_campaign, preset_names
+    from .loading import load_campaign, preset_names
 
     if (args.config is None) == (args.preset is None):
         raise InputError(
@@ -118,8 +118,8 @@ def load_from_args(args: argparse.Namespace) -> CampaignConfig:
 
 def cmd_campaign(args: argparse.Namespace) -> int:
     """Handler of ``costal campaign``: 0 when every run is stored without error, else 1."""
-    from experiments.campaign import run_campaign
-    from experiments.executors import make_executor
+    from .campaign import run_campaign
+    from .executors import make_executor
 
     from costal.limits import WORKERS_MAX
 
@@ -157,8 +157,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _dry_run(config: CampaignConfig, out: Path) -> int:
-    from experiments.preflight import prepare
-    from experiments.units import plan_units
+    from .preflight import prepare
+    from .units import plan_units
 
     prepared = prepare(config, out)
     units = plan_units(config)
@@ -172,7 +172,7 @@ def _dry_run(config: CampaignConfig, out: Path) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Handler of ``costal report``."""
-    from experiments.report import write_report
+    from .report import write_report
 
     baselines = None if args.baseline is None else [b for item in args.baseline for b in _split(item) or []]
     written = write_report(Path(args.dir), out=None if args.out is None else Path(args.out),

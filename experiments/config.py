@@ -26,7 +26,7 @@ from costal.store.runs import slug
 
 if TYPE_CHECKING:
     from costal.loop import LoopConfig
-    from models import FitConfig
+    from costal._dist.models import FitConfig
 
 DEFAULT_CHUNK_TRIALS = 2
 """Trials per work unit when a campaign does not say: 2 trials x 8 policies = 16 runs a batch."""
@@ -95,7 +95,7 @@ class FitSpec:
         Raises:
             InputError: unknown preset, unknown field or a value `FitConfig` rejects.
         """
-        from models import PRESETS, FitConfig, ModelInputError
+        from costal._dist.models import PRESETS, FitConfig, ModelInputError
 
         if self.preset not in PRESETS:
             raise InputError(f"[fit] preset {self.preset!r} is unknown; choose one of: {', '.join(sorted(PRESETS))}")

@@ -43,7 +43,7 @@ from typing import Any, Protocol, TypeVar
 
 from costal.errors import EnvironmentFault, InputError
 from costal.limits import WORKERS_MAX, whole_problem
-from experiments.workers import WorkerDied, WorkerPool
+from .workers import WorkerDied, WorkerPool
 
 CONNECT_TIMEOUT_S = 10.0
 """Seconds `DaskExecutor.connect` waits for a scheduler to answer."""
@@ -104,7 +104,7 @@ class LocalExecutor:
         problem = whole_problem(max_retries, name="max_retries", low=0, high=_MAX_RETRIES)
         if problem:
             raise InputError(problem)
-        from experiments.units import limit_threads
+        from .units import limit_threads
 
         self.workers = int(workers)
         self.max_retries = int(max_retries)

@@ -24,9 +24,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from costal.store.files import atomic_write
-from experiments.config import slug
-from experiments.results import CampaignResults
-from experiments.tables import PAPER_METRICS
+from .config import slug
+from .results import CampaignResults
+from .tables import PAPER_METRICS
 
 _DPI = 120
 _DISTANCE_POINTS = 200  # samples of the common distance axis of Fig. 9

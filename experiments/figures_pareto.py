@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from experiments.results import CampaignResults
-from experiments.stats import MetricDef, converged_flags, metric_defs, policy_summary
+from .results import CampaignResults
+from .stats import MetricDef, converged_flags, metric_defs, policy_summary
 
 _DPI = 120
 

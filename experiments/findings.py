@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from experiments.results import CampaignResults
-from experiments.stats import (
+from .results import CampaignResults
+from .stats import (
     ALPHA,
     MetricDef,
     PolicySummary,

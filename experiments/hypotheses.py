@@ -44,8 +44,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from experiments.results import CampaignResults
-from experiments.stats import MetricDef, compare, converged_flags, mean_ci, pairs
+from .results import CampaignResults
+from .stats import MetricDef, compare, converged_flags, mean_ci, pairs
 
 SIMILAR_RATIO = 1.25
 """Largest ratio of mean NRMSE (policy / conventional) still called similar (H1)."""

@@ -41,9 +41,9 @@ from typing import Any
 
 from costal.errors import InputError
 from costal.initialisation import WalkConfig
-from experiments.config import CampaignConfig, FitSpec, MoverSpec, RenderSpec, SurfaceSpec, check_values
+from .config import CampaignConfig, FitSpec, MoverSpec, RenderSpec, SurfaceSpec, check_values
 
-PRESET_PACKAGE = "experiments.presets"
+PRESET_PACKAGE = f"{__package__}.presets"  # relative: the package may be loaded as costal._dist.experiments
 PATH_OPTIONS = ("lamp", "dem", "target")
 """Surface options holding file paths; relative ones are read relative to the campaign file."""
 

@@ -15,8 +15,8 @@ from typing import Any
 
 from costal.errors import CostalError, InputError
 from costal.surfaces.base import Surface
-from experiments.config import CampaignConfig
-from experiments.surfaces import surface_info
+from .config import CampaignConfig
+from .surfaces import surface_info
 
 _RUN_BYTES = 40_000
 """Bytes of one stored run regardless of its length: the two Parquet files' schemas and footers,
@@ -125,8 +125,8 @@ def expected_bytes(config: CampaignConfig, infos: dict[str, dict[str, Any]], out
         infos: `experiments.surfaces.surface_info` by surface name (its ``budget``).
         out: the campaign directory; runs whose sidecar is already there are not counted.
     """
-    from experiments.store import CampaignStore
-    from experiments.units import plan_units
+    from .store import CampaignStore
+    from .units import plan_units
 
     store = CampaignStore(out)
     per_step = _STEP_BYTES.get(config.mover.name, _STEP_BYTES["rover"])

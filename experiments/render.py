@@ -200,7 +200,7 @@ def load_view(root: Path, run: str | int | None) -> RunView:
 
 def _fit_config(config: dict[str, Any]) -> Any:
     """The store's resolved `models.FitConfig`, or None when this version cannot rebuild it."""
-    from models import FitConfig
+    from costal._dist.models import FitConfig
 
     try:
         return FitConfig(**config["fit"]["resolved"])
@@ -211,7 +211,7 @@ def _fit_config(config: dict[str, Any]) -> Any:
 def render_view(view: RunView, *, still: str | Path | None, video: str | Path | None,
                 options: RenderOptions, log: Callable[[str], None] | None = None) -> list[Path]:
     """Render `view` (module docstring)."""
-    from rover_sim.render import RenderError, RenderInputError
+    from costal._dist.rover_sim.render import RenderError, RenderInputError
 
     log = log or (lambda line: print(line, file=sys.stderr))
     try:
@@ -224,9 +224,9 @@ def render_view(view: RunView, *, still: str | Path | None, video: str | Path | 
 
 def _render(view: RunView, still: str | Path | None, video: str | Path | None, opts: RenderOptions,
             log: Callable[[str], None]) -> list[Path]:
-    from rover_sim.render import (STILL, VIDEO, FieldMap, SceneConfig, SidePanel, VideoTiming,
+    from costal._dist.rover_sim.render import (STILL, VIDEO, FieldMap, SceneConfig, SidePanel, VideoTiming,
                                   build_scene, render_still, render_video, write_png)
-    from rover_sim.render.painter import OverlayStyle
+    from costal._dist.rover_sim.render.painter import OverlayStyle
 
     surface, rows = view.surface, view.records
     h = surface.world_scale.horizontal_m
@@ -286,7 +286,7 @@ def _world(surface: Any, mover: dict[str, Any]) -> Any:
 
 def _traversal(view: RunView, world: Any) -> tuple[Any, np.ndarray]:
     """The traversal, and for each completed-leg count `c` the record row it ends at."""
-    from rover_sim.render import Traversal
+    from costal._dist.rover_sim.render import Traversal
 
     rows, h = view.records, view.surface.world_scale.horizontal_m
     is_leg = (rows["leg_reason"] != "start").to_numpy()
@@ -312,7 +312,7 @@ def _traversal(view: RunView, world: Any) -> tuple[Any, np.ndarray]:
 
 def _refit(view: RunView, log: Callable[[str], None]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Refit the GP at every refit row: `(means (R, N), vars (R, N), row index (R,))`."""
-    from models import GPLearner
+    from costal._dist.models import GPLearner
 
     if view.fit is None:
         raise InputError(f"run {view.label}: its fit configuration cannot be rebuilt by this version; use "
@@ -343,7 +343,7 @@ def _refit(view: RunView, log: Callable[[str], None]) -> tuple[np.ndarray, np.nd
 
 def _panel_data(view: RunView, traversal: Any, completed_rows: np.ndarray, field: Any,
                 means: tuple[np.ndarray, np.ndarray, np.ndarray] | None, panel: str) -> Any:
-    from rover_sim.render import PanelData
+    from costal._dist.rover_sim.render import PanelData
 
     rows = view.records.iloc[completed_rows]
     energy = rows["cum_energy_J"].to_numpy(dtype=float)
@@ -367,6 +367,6 @@ def _panel_data(view: RunView, traversal: Any, completed_rows: np.ndarray, field
 
 
 def _on_grid(field: Any, view: RunView, values: np.ndarray) -> np.ndarray:
-    from rover_sim.render import FieldMap
+    from costal._dist.rover_sim.render import FieldMap
 
     return FieldMap.from_points(view.surface.points * view.surface.world_scale.horizontal_m, values).values

@@ -50,7 +50,7 @@ def add_render_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from experiments.render import render_run_dir
+    from .render import render_run_dir
 
     if args.still is None and args.video is None:
         raise InputError("nothing to render: give --still OUT.png and/or --video OUT.mp4")

@@ -21,7 +21,7 @@ from typing import Any
 from costal.store import RENDER, RunKey, RunStore, slug
 from costal.store.files import read_json, write_json
 from costal.store.store import write_index
-from experiments.config import CampaignConfig
+from .config import CampaignConfig
 
 REQUEST = "request.json"
 
@@ -60,7 +60,7 @@ def run_render_hook(config: CampaignConfig, store: RunStore, log: Callable[[str]
             log(f"[render] not retried: it failed before ({previous.get('error')}); retry with "
                 f"`costal render {store.root} --run {key.run_id} --still PNG --video MP4`")
             return []
-    from experiments.render import render_run_dir
+    from .render import render_run_dir
 
     try:
         written = render_run_dir(store.root, still=files["still"], video=files["video"], run=key.run_id, log=log)

@@ -22,10 +22,10 @@ from costal.store import REPORT, RunStore
 from costal.store.files import temporaries, write_bytes
 from costal.store.lock import StoreLock
 from costal.store.store import write_index
-from experiments.figures import path_policies, write_figures
-from experiments.report_stats import write_statistics
-from experiments.results import CampaignResults, load_results
-from experiments.tables import table_metrics, write_tables
+from .figures import path_policies, write_figures
+from .report_stats import write_statistics
+from .results import CampaignResults, load_results
+from .tables import table_metrics, write_tables
 
 
 def write_report(root: Path, *, out: Path | None = None, paths_surface: str | None = None, paths_trial: int = 0,

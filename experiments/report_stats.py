@@ -19,14 +19,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from costal.store.files import write_bytes
-from experiments.config import slug
-from experiments.figures import save
-from experiments.figures_pareto import pareto_ci_figure
-from experiments.findings import findings_markdown
-from experiments.hypotheses import evaluate, hypotheses_markdown
-from experiments.results import CampaignResults
-from experiments.stats import baselines_for, comparison_table, metric_defs
-from experiments.tables import stats_markdown
+from .config import slug
+from .figures import save
+from .figures_pareto import pareto_ci_figure
+from .findings import findings_markdown
+from .hypotheses import evaluate, hypotheses_markdown
+from .results import CampaignResults
+from .stats import baselines_for, comparison_table, metric_defs
+from .tables import stats_markdown
 
 
 def _write(path: Path, text: str) -> Path:

@@ -69,7 +69,7 @@ from scipy import stats as sps
 
 from costal.errors import InputError
 from costal.metrics import is_converged
-from experiments.results import CampaignResults
+from .results import CampaignResults
 
 SEED = 20240601
 """Root of every bootstrap generator (with each comparison's name): reports are reproducible."""

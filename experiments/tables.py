@@ -19,8 +19,8 @@ import numpy as np
 import pandas as pd
 
 from costal.store.files import write_bytes
-from experiments.config import slug
-from experiments.results import CampaignResults
+from .config import slug
+from .results import CampaignResults
 
 PAPER_METRICS = ("e_c", "i_c", "d_c", "e_dc", "e_ic", "d_c_legacy")
 ROVER_METRICS = ("path_c_m", "energy_c_J", "e_energy")
@@ -37,7 +37,7 @@ def table_metrics(results: CampaignResults) -> tuple[str, ...]:
 
 def metric_table(results: CampaignResults, surface: str) -> pd.DataFrame:
     """One surface's table: index = policy; columns ``n``, ``failed``, ``converged``, ``<metric>_mean``, ``<metric>_std``."""
-    from experiments.stats import converged_flags
+    from .stats import converged_flags
 
     metrics = table_metrics(results)
     flags = converged_flags(results)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 from costal.errors import DataError
 from costal.records import RunResult
 from costal.store.runs import RunKey
-from experiments.config import CampaignConfig, slug
+from .config import CampaignConfig, slug
 
 if TYPE_CHECKING:
     from costal.loop import RunSpec
@@ -103,7 +103,7 @@ def limit_threads() -> None:
     """
     for name in _THREAD_ENV:
         os.environ.setdefault(name, "1")
-    from models import configure_threads
+    from costal._dist.models import configure_threads
 
     configure_threads(1)
 
@@ -120,8 +120,8 @@ def run_unit(task: UnitTask) -> UnitOutput:
     from costal.loop import run_lockstep
     from costal.movers import make_mover
     from costal.surfaces import get_surface
-    from experiments.surfaces import surface_digest
-    from models import configure_threads
+    from .surfaces import surface_digest
+    from costal._dist.models import configure_threads
 
     start, cpu_start = time.perf_counter(), time.process_time()
     previous = _torch_threads()

@@ -7,14 +7,14 @@ by per-member BFGS. Both fit
 Importing it does no work beyond importing torch and gpytorch.
 """
 
-from models.config import FAITHFUL, FAST, PAPER, PRESETS, FitConfig, preset
-from models.errors import ModelError, ModelFitError, ModelInputError
-from models.exact_gp import PaperExactGP
-from models.fitted import FittedGP
-from models.hyperparameters import Hyperparameters
-from models.learner import GPLearner, Learner, fit_sequential
-from models.prediction import Prediction
-from models.threads import configure_threads
+from .config import FAITHFUL, FAST, PAPER, PRESETS, FitConfig, preset
+from .errors import ModelError, ModelFitError, ModelInputError
+from .exact_gp import PaperExactGP
+from .fitted import FittedGP
+from .hyperparameters import Hyperparameters
+from .learner import GPLearner, Learner, fit_sequential
+from .prediction import Prediction
+from .threads import configure_threads
 
 __all__ = [
     "FAITHFUL",

@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from models.config import FitConfig
-from models.fast_gp import Evaluation, evaluate
-from models.optim import settled
+from .config import FitConfig
+from .fast_gp import Evaluation, evaluate
+from .optim import settled
 
 _INITIAL_DAMPING = 1e-3  # relative diagonal damping of the Fisher information BFGS starts from
 _MAX_LOG_STEP = 1.0  # largest change of log(parameter) one step may make: e-fold

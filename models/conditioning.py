@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from models.errors import ModelInputError
-from models.hyperparameters import Hyperparameters
+from .errors import ModelInputError
+from .hyperparameters import Hyperparameters
 
 _JITTER = 1e-10  # relative diagonal jitter of the training covariance; far below any fitted noise
 

@@ -16,7 +16,7 @@ from typing import Literal, get_args
 
 import torch
 
-from models.errors import ModelInputError
+from .errors import ModelInputError
 
 Optimizer = Literal["adam", "lbfgs", "bfgs"]
 DType = Literal["float32", "float64"]

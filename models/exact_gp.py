@@ -14,7 +14,7 @@ import gpytorch
 import numpy as np
 import torch
 
-from models.hyperparameters import Hyperparameters
+from .hyperparameters import Hyperparameters
 
 
 class PaperExactGP(gpytorch.models.ExactGP):

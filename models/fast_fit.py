@@ -10,14 +10,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from models.bfgs import bfgs
-from models.config import FitConfig
-from models.errors import ModelFitError
-from models.fast_gp import FastPosterior, evaluate
-from models.fitted import FittedGP
-from models.hyperparameters import Hyperparameters
-from models.optim import PackedAdam, settled
-from models.parametrisation import (
+from .bfgs import bfgs
+from .config import FitConfig
+from .errors import ModelFitError
+from .fast_gp import FastPosterior, evaluate
+from .fitted import FittedGP
+from .hyperparameters import Hyperparameters
+from .optim import PackedAdam, settled
+from .parametrisation import (
     default_theta,
     hyperparameters_from_theta,
     theta_from_hyperparameters,

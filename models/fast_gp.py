@@ -32,8 +32,8 @@ from typing import NamedTuple
 
 import torch
 
-from models.linalg import jittered_cholesky, scaled_sq_dist
-from models.parametrisation import MIN_VARIANCE, constrained
+from .linalg import jittered_cholesky, scaled_sq_dist
+from .parametrisation import MIN_VARIANCE, constrained
 
 _LOG_2PI = math.log(2 * math.pi)
 

@@ -7,9 +7,9 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from models import validation
-from models.hyperparameters import Hyperparameters
-from models.prediction import Prediction
+from . import validation
+from .hyperparameters import Hyperparameters
+from .prediction import Prediction
 
 
 class Posterior(Protocol):

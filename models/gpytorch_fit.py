@@ -18,13 +18,13 @@ import torch
 from gpytorch.utils.warnings import GPInputWarning, NumericalWarning
 from linear_operator.utils.errors import NanError, NotPSDError
 
-from models.config import FitConfig
-from models.errors import ModelFitError
-from models.exact_gp import PaperExactGP
-from models.fitted import FittedGP
-from models.hyperparameters import Hyperparameters
-from models.linalg import jittered_cholesky
-from models.optim import settled
+from .config import FitConfig
+from .errors import ModelFitError
+from .exact_gp import PaperExactGP
+from .fitted import FittedGP
+from .hyperparameters import Hyperparameters
+from .linalg import jittered_cholesky
+from .optim import settled
 
 _MLL: TypeAlias = gpytorch.mlls.ExactMarginalLogLikelihood
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.errors import ModelInputError
+from .errors import ModelInputError
 
 Index = int | slice | Sequence[int] | np.ndarray
 

@@ -12,15 +12,15 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import torch
 
-from models import validation
-from models.config import PAPER, FitConfig
-from models.errors import ModelInputError
-from models.fast_fit import fit_fast
-from models.fast_gp import evaluate
-from models.fitted import FittedGP, Posterior
-from models.gpytorch_fit import fit_gpytorch
-from models.hyperparameters import Hyperparameters
-from models.parametrisation import default_theta, hyperparameters_from_theta, theta_from_hyperparameters
+from . import validation
+from .config import PAPER, FitConfig
+from .errors import ModelInputError
+from .fast_fit import fit_fast
+from .fast_gp import evaluate
+from .fitted import FittedGP, Posterior
+from .gpytorch_fit import fit_gpytorch
+from .hyperparameters import Hyperparameters
+from .parametrisation import default_theta, hyperparameters_from_theta, theta_from_hyperparameters
 
 BackendFit = Callable[..., FittedGP]
 _BACKENDS: dict[str, BackendFit] = {"gpytorch": fit_gpytorch, "fast": fit_fast}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from models.parametrisation import CHOLESKY_JITTER
+from .parametrisation import CHOLESKY_JITTER
 
 
 def scaled_sq_dist(

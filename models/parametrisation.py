@@ -17,8 +17,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from models.errors import ModelInputError
-from models.hyperparameters import Hyperparameters
+from .errors import ModelInputError
+from .hyperparameters import Hyperparameters
 
 NOISE_LOWER_BOUND = float(np.float32(1e-4))
 """Output units squared. gpytorch's `GreaterThan(1e-4)` stores its bound in torch's default

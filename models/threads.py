@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import torch
 
-from models.errors import ModelInputError
+from .errors import ModelInputError
 
 
 def configure_threads(n: int) -> int:

@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from models.errors import ModelInputError
-from models.hyperparameters import Hyperparameters
+from .errors import ModelInputError
+from .hyperparameters import Hyperparameters
 
 
 def _as_float_array(name: str, value: object) -> np.ndarray:

@@ -16,38 +16,38 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from rover_sim.scale import WorldScale
+from .scale import WorldScale
 
 _LAZY = {
-    "RoverParams": "rover_sim.params",
-    "TerrainConfig": "rover_sim.terrain",
-    "Terrain": "rover_sim.terrain",
-    "sample_terrain": "rover_sim.terrain",
-    "SlopeReport": "rover_sim.slopes",
-    "slope_distribution": "rover_sim.slopes",
-    "PhysicsConfig": "rover_sim.world",
-    "PHYSICS_PRESETS": "rover_sim.world",
-    "physics_preset": "rover_sim.world",
-    "RoverWorld": "rover_sim.world",
-    "build_world": "rover_sim.world",
-    "ControllerConfig": "rover_sim.controller",
-    "PurePursuit": "rover_sim.controller",
-    "Route": "rover_sim.route",
-    "EnergyReport": "rover_sim.energy",
-    "ELECTRICAL_TERMS": "rover_sim.energy",
-    "LegLimits": "rover_sim.drive",
-    "LegResult": "rover_sim.drive",
-    "SimulationDiverged": "rover_sim.drive",
-    "drive_leg": "rover_sim.drive",
-    "spawn": "rover_sim.spawn",
-    "DriveConfig": "rover_sim.runs",
-    "LegJob": "rover_sim.runs",
-    "JobResult": "rover_sim.runs",
-    "run_job": "rover_sim.runs",
-    "LegPool": "rover_sim.parallel",
-    "LegTask": "rover_sim.compare",
-    "Agreement": "rover_sim.compare",
-    "compare_worlds": "rover_sim.compare",
+    "RoverParams": ".params",
+    "TerrainConfig": ".terrain",
+    "Terrain": ".terrain",
+    "sample_terrain": ".terrain",
+    "SlopeReport": ".slopes",
+    "slope_distribution": ".slopes",
+    "PhysicsConfig": ".world",
+    "PHYSICS_PRESETS": ".world",
+    "physics_preset": ".world",
+    "RoverWorld": ".world",
+    "build_world": ".world",
+    "ControllerConfig": ".controller",
+    "PurePursuit": ".controller",
+    "Route": ".route",
+    "EnergyReport": ".energy",
+    "ELECTRICAL_TERMS": ".energy",
+    "LegLimits": ".drive",
+    "LegResult": ".drive",
+    "SimulationDiverged": ".drive",
+    "drive_leg": ".drive",
+    "spawn": ".spawn",
+    "DriveConfig": ".runs",
+    "LegJob": ".runs",
+    "JobResult": ".runs",
+    "run_job": ".runs",
+    "LegPool": ".parallel",
+    "LegTask": ".compare",
+    "Agreement": ".compare",
+    "compare_worlds": ".compare",
 }
 
 __all__ = ["WorldScale", *_LAZY]
@@ -57,4 +57,4 @@ def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'rover_sim' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+    return getattr(importlib.import_module(module, __name__), name)

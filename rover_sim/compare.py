@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover_sim.drive import drive_leg
-from rover_sim.runs import DriveConfig
-from rover_sim.spawn import spawn
-from rover_sim.world import RoverWorld
+from .drive import drive_leg
+from .runs import DriveConfig
+from .spawn import spawn
+from .world import RoverWorld
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

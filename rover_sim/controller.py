@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover_sim.params import RoverParams
-from rover_sim.route import Route
+from .params import RoverParams
+from .route import Route
 
 
 @dataclass(frozen=True, kw_only=True)

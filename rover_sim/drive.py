@@ -32,10 +32,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from rover_sim.controller import Command, ControllerConfig, PurePursuit
-from rover_sim.energy import EnergyMeter, EnergyReport
-from rover_sim.route import Route
-from rover_sim.world import RoverWorld
+from .controller import Command, ControllerConfig, PurePursuit
+from .energy import EnergyMeter, EnergyReport
+from .route import Route
+from .world import RoverWorld
 
 _HOLD_GAIN_PER_S = 5.0  # wheel speed command per radian of wheel drift while braking, 1/s
 _BRAKE_FRACTION = 0.8  # brake this deep inside the arrival tolerance: stopping takes a few cm

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover_sim.params import RoverParams
+from .params import RoverParams
 
 ELECTRICAL_TERMS = ("wheel_work_J", "drivetrain_loss_J", "copper_loss_J", "idle_J", "regenerated_J")
 

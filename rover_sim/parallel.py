@@ -18,10 +18,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 import mujoco
 
-from rover_sim.params import RoverParams
-from rover_sim.runs import DriveConfig, JobResult, LegJob, run_job
-from rover_sim.terrain import Terrain
-from rover_sim.world import PhysicsConfig, RoverWorld, build_world
+from .params import RoverParams
+from .runs import DriveConfig, JobResult, LegJob, run_job
+from .terrain import Terrain
+from .world import PhysicsConfig, RoverWorld, build_world
 
 # One world per worker process, built by `_init_worker`: module state, but only ever set inside
 # a pool worker, never in the parent.

@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from rover_sim.controller import ControllerConfig
-from rover_sim.drive import LegLimits, LegResult, drive_leg, pose
-from rover_sim.spawn import spawn
-from rover_sim.world import RoverWorld
+from .controller import ControllerConfig
+from .drive import LegLimits, LegResult, drive_leg, pose
+from .spawn import spawn
+from .world import RoverWorld
 
 RESCUE_REASONS = frozenset({"tilt", "off_map"})
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover_sim.terrain import Terrain
+from .terrain import Terrain
 
 PERCENTILES = (50.0, 90.0, 95.0, 99.0, 100.0)
 THRESHOLDS_DEG = (10.0, 15.0, 20.0, 25.0, 30.0)

@@ -15,8 +15,8 @@ import math
 import mujoco
 import numpy as np
 
-from rover_sim.drive import check_finite, hold_command
-from rover_sim.world import RoverWorld
+from .drive import check_finite, hold_command
+from .world import RoverWorld
 
 _SPAWN_GAP_M = 0.01  # wheels start this far above the ground and drop onto it, metres
 _SETTLE_CONTROL_S = 0.05  # control period of the wheel hold while the rover settles, seconds

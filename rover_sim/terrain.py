@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover_sim.scale import WorldScale
+from .scale import WorldScale
 
 ElevationFn = Callable[[np.ndarray], np.ndarray]
 """`(k, 2)` native planar points -> `(k,)` native elevations."""

@@ -21,7 +21,7 @@ import math
 
 import mujoco
 
-from rover_sim.params import RoverParams
+from .params import RoverParams
 
 CHASSIS = "chassis"
 ROOT_JOINT = "root"

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from rover_sim.params import RoverParams
-from rover_sim.terrain import Terrain
-from rover_sim.vehicle import AXLE, CHASSIS, LEFT_WHEELS, ROOT_JOINT, WHEELS, add_rover
+from .params import RoverParams
+from .terrain import Terrain
+from .vehicle import AXLE, CHASSIS, LEFT_WHEELS, ROOT_JOINT, WHEELS, add_rover
 
 __all__ = [
     "AXLE", "CHASSIS", "LEFT_WHEELS", "ROOT_JOINT", "STATE_SPEC", "TERRAIN", "WHEELS",

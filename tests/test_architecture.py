@@ -30,19 +30,25 @@ def _modules(package: str) -> list[Path]:
     return sorted(p for p in (REPO / package).rglob("*.py") if "__pycache__" not in p.parts)
 
 
+def _top(name: str) -> str:
+    """The package a dotted name imports; ``costal._dist.models...`` is `models` (see `costal._dist`)."""
+    parts = name.split(".")
+    return parts[2] if parts[:2] == ["costal", "_dist"] and len(parts) > 2 else parts[0]
+
+
 def _imported_tops(path: Path) -> set[tuple[str, int]]:
     """Top-level package names imported anywhere in `path` (statements and `import_module("...")`)."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     found: set[tuple[str, int]] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            found.update((alias.name.split(".")[0], node.lineno) for alias in node.names)
+            found.update((_top(alias.name), node.lineno) for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            found.add((node.module.split(".")[0], node.lineno))
+            found.add((_top(node.module), node.lineno))
         elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute | ast.Name)
               and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module"
               and node.args and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)):
-            found.add((node.args[0].value.split(".")[0], node.lineno))
+            found.add((_top(node.args[0].value), node.lineno))
     return found
 
 
@@ -60,8 +66,8 @@ def test_no_import_points_up_the_stack(package: str) -> None:
 def test_the_checker_sees_function_level_and_dynamic_imports(tmp_path: Path) -> None:
     source = tmp_path / "mod.py"
     source.write_text("def f():\n    from experiments.store import x\n    import importlib\n"
-                      "    importlib.import_module('costal.loop')\n", encoding="utf-8")
-    assert {top for top, _ in _imported_tops(source)} == {"experiments", "importlib", "costal"}
+                      "    importlib.import_module('costal.loop')\n    from costal._dist.models import x\n", encoding="utf-8")
+    assert {top for top, _ in _imported_tops(source)} == {"experiments", "importlib", "costal", "models"}
 
 
 _SNAPSHOT = """

@@ -25,9 +25,9 @@ from costal.costs.features import SAMPLES_PER_MOVE, RouteProfile, final_heading,
 from costal.errors import InputError
 from costal.movers.base import Leg
 from costal.surfaces.base import Surface
-from rover_sim.controller import ControllerConfig
-from rover_sim.params import GRAVITY_MPS2, RoverParams
-from rover_sim.terrain import TerrainConfig
+from costal._dist.rover_sim.controller import ControllerConfig
+from costal._dist.rover_sim.params import GRAVITY_MPS2, RoverParams
+from costal._dist.rover_sim.terrain import TerrainConfig
 
 # Simulated turns cost about twice the ideal scrub estimate: the controller spins the wheels faster
 # than pure rotation needs (its skid factor), so they also slip lengthways, and pure-pursuit arcs

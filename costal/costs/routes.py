@@ -21,7 +21,7 @@ from costal.costs.features import straight_profiles, turn_angles
 from costal.errors import InputError
 from costal.movers.base import Leg
 from costal.surfaces.base import Surface
-from rover_sim.params import RoverParams
+from costal._dist.rover_sim.params import RoverParams
 
 _OFFSETS = [(di, dj) for di in range(-2, 3) for dj in range(-2, 3)
             if (di, dj) != (0, 0) and max(abs(di), abs(dj)) == 1 or {abs(di), abs(dj)} == {1, 2}]

@@ -31,7 +31,7 @@ from costal.seeding import trial_generator
 from costal.initialisation import initial_walk
 from costal.surfaces import get_surface
 from costal.surfaces.base import Surface
-from models import PRESETS, GPLearner
+from costal._dist.models import PRESETS, GPLearner
 
 REWARDS = ("variance", "rmse")
 

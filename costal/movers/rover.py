@@ -46,16 +46,16 @@ import numpy as np
 from costal.errors import InputError, SimulationError
 from costal.movers.base import Leg, MoveRequest
 from costal.surfaces.base import Surface
-from rover_sim.controller import ControllerConfig
-from rover_sim.drive import LegLimits, LegResult, SimulationDiverged
-from rover_sim.energy import ELECTRICAL_TERMS
-from rover_sim.params import RoverParams
-from rover_sim.parallel import LegPool
-from rover_sim.runs import DriveConfig, JobResult, LegJob, run_job
-from rover_sim.scale import WorldScale
-from rover_sim.slopes import SlopeReport, slope_distribution
-from rover_sim.terrain import TerrainConfig, sample_terrain
-from rover_sim.world import PHYSICS_PRESETS, PhysicsConfig, RoverWorld, build_world, physics_preset
+from costal._dist.rover_sim.controller import ControllerConfig
+from costal._dist.rover_sim.drive import LegLimits, LegResult, SimulationDiverged
+from costal._dist.rover_sim.energy import ELECTRICAL_TERMS
+from costal._dist.rover_sim.params import RoverParams
+from costal._dist.rover_sim.parallel import LegPool
+from costal._dist.rover_sim.runs import DriveConfig, JobResult, LegJob, run_job
+from costal._dist.rover_sim.scale import WorldScale
+from costal._dist.rover_sim.slopes import SlopeReport, slope_distribution
+from costal._dist.rover_sim.terrain import TerrainConfig, sample_terrain
+from costal._dist.rover_sim.world import PHYSICS_PRESETS, PhysicsConfig, RoverWorld, build_world, physics_preset
 
 T = TypeVar("T")
 _WORLDS: weakref.WeakKeyDictionary[Surface, dict[tuple, RoverWorld]] = weakref.WeakKeyDictionary()

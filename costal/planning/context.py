@@ -25,8 +25,8 @@ import numpy as np
 import torch
 
 from costal.costs.base import CostModel
-from models.conditioning import FixedPosterior, GridColumns
-from models.hyperparameters import Hyperparameters
+from costal._dist.models.conditioning import FixedPosterior, GridColumns
+from costal._dist.models.hyperparameters import Hyperparameters
 
 _MAX_GROUP = 64  # runs per covariance batch: bounds the (B, n, N) whitened cross-covariances
 

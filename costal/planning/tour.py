@@ -27,7 +27,7 @@ import torch
 from costal.errors import InputError
 from costal.planning.context import PlanningContext, padded
 from costal.planning.variance_reduction import candidate_reduction, per_cost
-from models.conditioning import GridColumns
+from costal._dist.models.conditioning import GridColumns
 
 if TYPE_CHECKING:
     from costal.policies import CandidateView

@@ -23,7 +23,7 @@ import numpy as np
 
 from costal.errors import InputError
 from costal.planning.context import PlanningContext, padded
-from models.conditioning import GridColumns
+from costal._dist.models.conditioning import GridColumns
 
 if TYPE_CHECKING:
     from costal.policies import CandidateView

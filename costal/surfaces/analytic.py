@@ -15,7 +15,7 @@ import numpy as np
 
 from costal.errors import InputError
 from costal.surfaces.base import Surface, square_grid
-from rover_sim.scale import WorldScale
+from costal._dist.rover_sim.scale import WorldScale
 
 TargetFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """`f(x1, x2) -> y`, vectorised over arrays of equal shape."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from costal.errors import InputError
-from rover_sim.scale import WorldScale
+from costal._dist.rover_sim.scale import WorldScale
 
 ElevationFn = Callable[[np.ndarray], np.ndarray]
 """`(k, 2)` native planar points -> `(k,)` elevation in native vertical units."""

@@ -25,7 +25,7 @@ from scipy.interpolate import RectBivariateSpline
 from costal.errors import DataError, InputError
 from costal.geotiff import Raster, read_raster
 from costal.surfaces.base import Surface
-from rover_sim.scale import WorldScale
+from costal._dist.rover_sim.scale import WorldScale
 
 LUNAR_DIR_ENV = "COSTAL_LUNAR_DIR"
 LAMP_FILE = "Shoemaker_250mLAMP-OnOffRatio.tif"

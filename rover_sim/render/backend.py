@@ -24,7 +24,7 @@ import subprocess
 import sys
 from typing import Any
 
-from rover_sim.render.errors import GLBackendError
+from ..render.errors import GLBackendError
 
 DEFAULT_BACKEND = "egl"
 BACKENDS = ("egl", "osmesa", "glfw")

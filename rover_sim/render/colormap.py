@@ -6,7 +6,7 @@ import functools
 
 import numpy as np
 
-from rover_sim.render.errors import RenderInputError
+from ..render.errors import RenderInputError
 
 _LEVELS = 256
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover_sim.render.errors import RenderInputError
+from ..render.errors import RenderInputError
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

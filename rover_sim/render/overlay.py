@@ -13,8 +13,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from rover_sim.render.errors import RenderError
-from rover_sim.world import CHASSIS
+from ..render.errors import RenderError
+from ..world import CHASSIS
 
 _IDENTITY = np.eye(3).ravel()
 _ZERO3 = np.zeros(3)

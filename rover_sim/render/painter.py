@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover_sim.render.errors import RenderInputError
-from rover_sim.render.overlay import Layers, RoverPainter, capsule, cylinder, sphere
-from rover_sim.render.pose import RoverPuppet
-from rover_sim.render.scene import SceneModel
-from rover_sim.render.timeline import Traversal
+from ..render.errors import RenderInputError
+from ..render.overlay import Layers, RoverPainter, capsule, cylinder, sphere
+from ..render.pose import RoverPuppet
+from ..render.scene import SceneModel
+from ..render.timeline import Traversal
 
 TRAIL_RGBA = (1.0, 0.1, 0.55, 1.0)  # magenta: absent from viridis/cividis, the default field maps
 

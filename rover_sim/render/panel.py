@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from rover_sim.render.errors import RenderInputError
+from ..render.errors import RenderInputError
 
 _DPI = 100
 _FONT_PT = 7.5

@@ -14,7 +14,7 @@ import math
 import mujoco
 import numpy as np
 
-from rover_sim.world import CHASSIS, RoverWorld
+from ..world import CHASSIS, RoverWorld
 
 _HEADING_LOOKAHEAD_M = 0.05  # heading = direction to the first sample this far ahead, metres
 _CHASE_CAMERA = "chase"  # the physics world's chase camera (rover_sim.world)

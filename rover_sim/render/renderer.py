@@ -19,8 +19,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from rover_sim.render.backend import BACKENDS, create_context
-from rover_sim.render.errors import RenderError, RenderInputError
+from ..render.backend import BACKENDS, create_context
+from ..render.errors import RenderError, RenderInputError
 
 _MAX_PIXELS = 8192  # per side; far beyond any video or print resolution
 _MAX_SAMPLES = 16  # multisampling levels MuJoCo accepts

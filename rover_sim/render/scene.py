@@ -24,10 +24,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from rover_sim.render.colormap import colorize
-from rover_sim.render.errors import RenderInputError
-from rover_sim.render.field import FieldMap
-from rover_sim.world import RoverWorld
+from ..render.colormap import colorize
+from ..render.errors import RenderInputError
+from ..render.field import FieldMap
+from ..world import RoverWorld
 
 TOP, OBLIQUE, CHASE = "top", "oblique", "chase"
 CAMERAS = (TOP, OBLIQUE, CHASE)

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from rover_sim.render.errors import RenderInputError
-from rover_sim.render.overlay import Layers
-from rover_sim.render.painter import OverlayStyle, TraversalPainter
-from rover_sim.render.renderer import STILL, OffscreenRenderer, RenderSettings
-from rover_sim.render.scene import CAMERAS, CHASE, SHEET_GROUP, TOP, SceneModel
-from rover_sim.render.timeline import Traversal
+from ..render.errors import RenderInputError
+from ..render.overlay import Layers
+from ..render.painter import OverlayStyle, TraversalPainter
+from ..render.renderer import STILL, OffscreenRenderer, RenderSettings
+from ..render.scene import CAMERAS, CHASE, SHEET_GROUP, TOP, SceneModel
+from ..render.timeline import Traversal
 
 DEFAULT_STILL_CAMERAS = ("top", "oblique")
 

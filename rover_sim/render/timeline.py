@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rover_sim.render.errors import RenderInputError
-from rover_sim.render.pose import headings
+from ..render.errors import RenderInputError
+from ..render.pose import headings
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

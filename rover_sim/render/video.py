@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from rover_sim.render.errors import RenderError, RenderInputError
-from rover_sim.render.overlay import Layers
-from rover_sim.render.painter import OverlayStyle, TraversalPainter
-from rover_sim.render.renderer import VIDEO, OffscreenRenderer, RenderSettings
-from rover_sim.render.scene import CAMERAS, CHASE, SceneModel
-from rover_sim.render.timeline import Traversal, VideoTiming, frame_schedule
+from ..render.errors import RenderError, RenderInputError
+from ..render.overlay import Layers
+from ..render.painter import OverlayStyle, TraversalPainter
+from ..render.renderer import VIDEO, OffscreenRenderer, RenderSettings
+from ..render.scene import CAMERAS, CHASE, SceneModel
+from ..render.timeline import Traversal, VideoTiming, frame_schedule
 
 Panel = Callable[[int], np.ndarray]
 """`completed legs -> (height, panel_width, 3)` uint8 image shown right of the 3-D view."""
