@@ -1,4 +1,6 @@
-"""Argument parsing and handlers of the core subcommands (``run``, ``surfaces``, ``policies``).
+"""Argument parsing and handlers of the core subcommands (``run``, ``surfaces``, ``policies``,
+``cost-models``, ``movers``; each listing names where an entry came from: builtin, python or a
+plug-in's distribution).
 
 Handlers import what they need when they run: ``costal surfaces`` does not load torch.
 """
@@ -52,6 +54,10 @@ def build_parser() -> argparse.ArgumentParser:
     surfaces.set_defaults(handler=cmd_surfaces)
     policies = sub.add_parser("policies", help="list the registered query policies")
     policies.set_defaults(handler=cmd_policies)
+    cost_models = sub.add_parser("cost-models", help="list the registered cost models")
+    cost_models.set_defaults(handler=cmd_cost_models)
+    movers = sub.add_parser("movers", help="list the registered movers")
+    movers.set_defaults(handler=cmd_movers)
     doctor = sub.add_parser("doctor", help="check the installation: MuJoCo, GL backend, video encoder, data paths")
     doctor.set_defaults(handler=cmd_doctor)
 
@@ -163,7 +169,7 @@ def cmd_surfaces(args: argparse.Namespace) -> int:
             detail = f"{s.shape[0]}x{s.shape[1]}={s.size} points, dx={s.dx:g}, range={s.value_range:.3f} (normalising {s.normalising_range:g}), budget {s.budget}"
         except CostalError as exc:
             detail = f"unavailable here: {' '.join(str(exc).split())[:160]}"
-        print(f"{entry.name:10s} {entry.summary}\n{'':10s} {detail}")
+        print(f"{entry.name:10s} {entry.summary} [{entry.origin}]\n{'':10s} {detail}")
     return 0
 
 
@@ -171,8 +177,24 @@ def cmd_policies(args: argparse.Namespace) -> int:
     from costal.policies import PAPER_POLICIES, POLICIES
 
     for entry in POLICIES:
-        print(f"{entry.name:14s} {entry.summary}")
+        print(f"{entry.name:14s} {entry.summary} [{entry.origin}]")
     print(f"\nthe paper's eight: {' '.join(PAPER_POLICIES)}")
+    return 0
+
+
+def cmd_cost_models(args: argparse.Namespace) -> int:
+    from costal.costs import COST_MODELS
+
+    for entry in COST_MODELS:
+        print(f"{entry.name:14s} {entry.summary} [{entry.origin}]")
+    return 0
+
+
+def cmd_movers(args: argparse.Namespace) -> int:
+    from costal.movers import MOVERS
+
+    for entry in MOVERS:
+        print(f"{entry.name:14s} {entry.summary} [{entry.origin}]")
     return 0
 
 

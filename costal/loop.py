@@ -31,7 +31,7 @@ from costal.limits import BUDGET_MAX, TRIAL_MAX, check_whole, whole_problem
 from costal.metrics import rmse, run_metrics
 from costal.movers.base import Leg, MoveRequest, Mover
 from costal.planning.context import plan_runs
-from costal.policies import CandidateView, QueryPolicy, make_policy
+from costal.policies import CandidateView, QueryPolicy, resolve_policy
 from costal.records import RunResult, run_id, to_frame
 from costal.seeding import trial_generator
 from costal.surfaces.base import Surface
@@ -91,18 +91,30 @@ class LoopConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class RunSpec:
-    """One run of a batch: `policy` (a CLI spec) on trial `trial`."""
+    """One run of a batch: `policy` (a CLI spec, or an object following `QueryPolicy`) on trial `trial`.
 
-    policy: str
+    A policy object is used as given (one object per run: policies may keep state); runs are named
+    by its ``spec``.
+    """
+
+    policy: str | QueryPolicy
     trial: int
 
     def __post_init__(self) -> None:
-        if not isinstance(self.policy, str) or not self.policy.strip():
-            raise InputError(f"RunSpec policy must be a policy spec such as 'constrained:2', got {self.policy!r}")
+        if isinstance(self.policy, str):
+            if not self.policy.strip():
+                raise InputError(f"RunSpec policy must be a policy spec such as 'constrained:2', got {self.policy!r}")
+        else:
+            resolve_policy(self.policy)
         object.__setattr__(self, "trial", check_whole(self.trial, name="RunSpec trial", low=0, high=TRIAL_MAX))
 
+    @property
+    def policy_spec(self) -> str:
+        """The policy's spec string (the spec itself, or the object's ``spec``)."""
+        return self.policy if isinstance(self.policy, str) else self.policy.spec
+
     def run_id(self, surface: str) -> str:
-        return run_id(surface, self.policy, self.trial)
+        return run_id(surface, self.policy_spec, self.trial)
 
 
 class _Run:
@@ -110,7 +122,7 @@ class _Run:
 
     def __init__(self, k: int, spec: RunSpec, policy: QueryPolicy, cost_model: CostModel, observed: np.ndarray, surface: Surface, seed: int) -> None:
         self.k, self.spec, self.policy, self.cost_model, self.observed = k, spec, policy, cost_model, observed
-        self.identity = {"run_id": spec.run_id(surface.name), "surface": surface.name, "policy": spec.policy, "trial": spec.trial, "seed": seed}
+        self.identity = {"run_id": spec.run_id(surface.name), "surface": surface.name, "policy": spec.policy_spec, "trial": spec.trial, "seed": seed}
         self.sampled = np.zeros(surface.size, dtype=bool)
         self.blocked = np.zeros(surface.size, dtype=bool)
         self.samples: list[int] = []
@@ -188,9 +200,9 @@ def run_lockstep(
     config = config or LoopConfig()
     learner = learner or GPLearner(config.fit)
     budget = config.budget_for(surface)
-    if len({(s.policy, s.trial) for s in specs}) != len(specs):
+    if len({(s.policy_spec, s.trial) for s in specs}) != len(specs):
         raise InputError("each (policy, trial) pair may appear only once in a batch")
-    policies = [make_policy(s.policy, config.compat) for s in specs]
+    policies = [resolve_policy(s.policy, config.compat) for s in specs]
     trials: dict[int, tuple[np.ndarray, list[int]]] = {}
     for spec in specs:
         if spec.trial not in trials:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -65,7 +65,16 @@ class CandidateView:
 
 @runtime_checkable
 class QueryPolicy(Protocol):
-    """Scores candidates; `select` returns an index into the candidates."""
+    """Scores candidates; `select` returns an index into the candidates.
+
+    The protocol a user's policy follows (a dataclass or any other class): ``spec``, the string
+    its runs are named by (run ids, stores, tables); ``cost_model``, the registered name of the cost
+    model that prices its moves (``euclidean`` for the paper's policies); and ``select(view, cost,
+    unit_cost)``, given the learner's prediction at the `m` candidates, their `(m,)` predicted
+    costs and the cost of one flat grid step (the cost model's unit), returning an index in
+    ``[0, m)``. `costal.plugins.register_policy` or a ``costal.policies`` entry point names it for
+    the CLI and campaigns; `costal.loop.RunSpec` also takes the object itself.
+    """
 
     @property
     def spec(self) -> str:
@@ -185,7 +194,7 @@ class ConstrainedVariance:
 
 
 PolicyFactory = Callable[[str | None, Compat], QueryPolicy]
-POLICIES: Registry[QueryPolicy] = Registry("policy")
+POLICIES: Registry[QueryPolicy] = Registry("policy")  # plug-ins: the costal.policies group
 
 
 def _no_param(name: str, param: str | None) -> None:
@@ -268,8 +277,76 @@ def make_policy(spec: str, compat: Compat | None = None) -> QueryPolicy:
     policy = POLICIES.get(name).factory(param if sep else None, compat or Compat())
     if at:
         COST_MODELS.get(cost)
-        policy = replace(policy, cost_model=cost, spec=f"{policy.spec}@{cost}")  # type: ignore[type-var]
+        policy = with_cost_model(policy, cost)
     return policy
+
+
+def resolve_policy(policy: str | QueryPolicy, compat: Compat | None = None) -> QueryPolicy:
+    """`policy` itself when it is a policy object (checked against the protocol), else `make_policy`."""
+    if isinstance(policy, str):
+        return make_policy(policy, compat)
+    return checked_policy(policy, type(policy).__name__)
+
+
+def checked_policy(policy: object, label: str) -> QueryPolicy:
+    """`policy`, once it follows the `QueryPolicy` protocol: a non-empty string ``spec``, a
+    registered ``cost_model`` name and a callable ``select``.
+
+    Raises:
+        InputError: naming what is missing or wrong.
+    """
+    from costal.costs import COST_MODELS
+
+    if not isinstance(policy, QueryPolicy) or not callable(getattr(policy, "select", None)):
+        raise InputError(f"policy {label!r} gave a {type(policy).__name__}, which does not follow costal.policies.QueryPolicy "
+                         "(attributes spec and cost_model, method select(view, cost, unit_cost) -> index)")
+    if not isinstance(policy.spec, str) or not policy.spec.strip():
+        raise InputError(f"policy {label!r}: its spec must be a non-empty string, got {policy.spec!r}")
+    if not isinstance(policy.cost_model, str):
+        raise InputError(f"policy {label!r}: its cost_model must be a cost model name, got {policy.cost_model!r}")
+    COST_MODELS.get(policy.cost_model)
+    return policy
+
+
+def with_cost_model(policy: QueryPolicy, cost: str) -> QueryPolicy:
+    """`policy` pricing moves with cost model `cost`, its spec suffixed ``@cost``.
+
+    A dataclass policy with ``spec`` and ``cost_model`` fields is copied with those replaced;
+    any other object following the protocol is wrapped (`PricedPolicy`).
+    """
+    names = {f.name for f in fields(policy)} if is_dataclass(policy) and not isinstance(policy, type) else set()
+    if {"spec", "cost_model"} <= names:
+        return replace(policy, cost_model=cost, spec=f"{policy.spec}@{cost}")  # type: ignore[type-var]
+    return PricedPolicy(policy, cost)
+
+
+class PricedPolicy:
+    """Any `QueryPolicy` with another cost model: ``spec`` gains ``@cost``; ``select`` and every
+    other attribute are the wrapped policy's."""
+
+    def __init__(self, inner: QueryPolicy, cost_model: str) -> None:
+        self.inner = inner
+        self._cost_model = cost_model
+
+    @property
+    def spec(self) -> str:
+        return f"{self.inner.spec}@{self._cost_model}"
+
+    @property
+    def cost_model(self) -> str:
+        return self._cost_model
+
+    def select(self, view: CandidateView, cost: np.ndarray, unit_cost: float) -> int:
+        return self.inner.select(view, cost, unit_cost)
+
+    def __getattr__(self, name: str) -> object:
+        if name == "inner":  # not set yet (copy, unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def __repr__(self) -> str:
+        return f"PricedPolicy({self.inner!r}, {self._cost_model!r})"
+
 
 # Non-myopic policies live in costal.planning, which never imports this module at import time.
 from costal.planning import register_planning_policies  # noqa: E402

@@ -2,6 +2,11 @@
 
 One contract holds for every registry: a duplicate name raises, an unknown name lists the
 options. Tests run over every entry of every registry.
+
+A registry built with an entry-point `group` (``costal.surfaces``, ``costal.policies``,
+``costal.cost_models``, ``costal.movers``) registers that group's installed plug-ins the first time
+it is asked for an unknown name or for its list of names, in whatever process asks: the CLI before
+it validates an option, a campaign worker before it builds a run. See `costal.plugins`.
 """
 
 from __future__ import annotations
@@ -14,6 +19,14 @@ from costal.errors import InputError
 
 T = TypeVar("T")
 
+# The entry-point group of each plug-in registry, by the registry's kind.
+PLUGIN_GROUPS = {
+    "surface": "costal.surfaces",
+    "policy": "costal.policies",
+    "cost model": "costal.cost_models",
+    "mover": "costal.movers",
+}
+
 
 @dataclass(frozen=True)
 class Entry(Generic[T]):
@@ -23,17 +36,22 @@ class Entry(Generic[T]):
     factory: Callable[..., T]
     summary: str
     example: str = ""
+    origin: str = "builtin"  # or "python" (registered at run time) or "DIST VERSION (entry point)"
 
 
 class Registry(Generic[T]):
     """Named factories of one kind (`kind` is used in error messages, e.g. "surface")."""
 
-    def __init__(self, kind: str) -> None:
+    def __init__(self, kind: str, group: str | None = None) -> None:
         self.kind = kind
+        self.group = group or PLUGIN_GROUPS.get(kind)
         self._entries: dict[str, Entry[T]] = {}
+        self._plugins_loaded = self.group is None
 
-    def register(self, name: str, factory: Callable[..., T], summary: str, example: str = "") -> None:
-        """Add `factory` under `name` (`example`: a valid spec using it, default `name`).
+    def register(self, name: str, factory: Callable[..., T], summary: str, example: str = "",
+                 origin: str = "builtin") -> None:
+        """Add `factory` under `name` (`example`: a valid spec using it, default `name`; `origin`:
+        where it came from, shown by the listing commands).
 
         Raises:
             InputError: if `name` is empty or already registered.
@@ -45,7 +63,7 @@ class Registry(Generic[T]):
                 f"{self.kind} {name!r} is already registered; choose another name "
                 f"(registered: {', '.join(self.names())})"
             )
-        self._entries[name] = Entry(name=name, factory=factory, summary=summary, example=example or name)
+        self._entries[name] = Entry(name=name, factory=factory, summary=summary, example=example or name, origin=origin)
 
     def unregister(self, name: str) -> None:
         """Remove `name` (used by tests and by users replacing an entry)."""
@@ -58,6 +76,8 @@ class Registry(Generic[T]):
         Raises:
             InputError: naming the valid options when `name` is unknown.
         """
+        if name not in self._entries:
+            self.load_plugins()
         try:
             return self._entries[name]
         except KeyError:
@@ -65,10 +85,27 @@ class Registry(Generic[T]):
                 f"unknown {self.kind} {name!r}; choose one of: {', '.join(self.names())}"
             ) from None
 
+    def load_plugins(self) -> None:
+        """Register the installed entry points of `group` (once per process; see `costal.plugins`).
+
+        Raises:
+            EnvironmentFault: an installed plug-in that cannot be loaded (naming its distribution).
+        """
+        if self._plugins_loaded:
+            return
+        self._plugins_loaded = True  # first: a plug-in's import may itself look up this registry
+        from costal.plugins import register_entry_points
+
+        assert self.group is not None
+        register_entry_points(self, self.group)
+
     def names(self) -> list[str]:
+        self.load_plugins()
         return sorted(self._entries)
 
     def __contains__(self, name: object) -> bool:
+        if name not in self._entries:
+            self.load_plugins()
         return name in self._entries
 
     def __iter__(self) -> Iterator[Entry[T]]:

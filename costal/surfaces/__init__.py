@@ -2,7 +2,8 @@
 
 `get_surface(name, **options)` builds (and caches per process) a registered surface. Users add
 surfaces without editing the package: `register_surface(name, factory)` from Python, a
-``costal.surfaces`` entry point, or a ``module:callable`` spec wherever a name is accepted.
+``costal.surfaces`` entry point (loaded by the registry on first use, see `costal.plugins`), or a
+``module:callable`` spec wherever a name is accepted.
 """
 
 from __future__ import annotations
@@ -10,7 +11,6 @@ from __future__ import annotations
 import importlib
 import re
 from collections.abc import Callable
-from importlib.metadata import entry_points
 from typing import Any
 
 from costal.errors import CostalError, InputError
@@ -25,15 +25,13 @@ SURFACES.register("townsend", build_townsend, "noisy Townsend, 21 x 21 on [-2.5,
 SURFACES.register("lunar", build_lunar, "Shoemaker crater LAMP ratio over a DEM, 25 x 25 km-window")
 
 
-def register_surface(name: str, factory: Callable[..., Surface], summary: str = "") -> None:
-    """Register a user surface factory (called with the surface options as keywords)."""
-    SURFACES.register(name, factory, summary or f"user surface {name}")
+def register_surface(name: str, factory: Callable[..., Surface], summary: str = "", *, origin: str = "python") -> None:
+    """Register a user surface factory (called with the surface options as keywords).
 
-
-def _load_entry_points() -> None:
-    for ep in entry_points(group="costal.surfaces"):
-        if ep.name not in SURFACES:
-            SURFACES.register(ep.name, ep.load(), f"plugin surface from {ep.value}")
+    The same as `costal.plugins.register_surface`; installed packages use the ``costal.surfaces``
+    entry-point group instead, which every process loads on first use.
+    """
+    SURFACES.register(name, factory, summary or f"user surface {name}", origin=origin)
 
 
 def get_surface(name: str, **options: Any) -> Surface:
@@ -51,8 +49,6 @@ def get_surface(name: str, **options: Any) -> Surface:
     options = {k: v for k, v in options.items() if v is not None}
     if ":" in name and name not in SURFACES:
         return _from_spec(name, options)
-    if name not in SURFACES:
-        _load_entry_points()
     factory = SURFACES.get(name).factory
     return _build(name, factory, options)
 
