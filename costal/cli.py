@@ -1,7 +1,7 @@
 """The ``costal`` command line.
 
 Subcommands: ``run`` (Algorithm 1 for one surface, several policies and trials in lockstep),
-``surfaces`` and ``policies`` (list the registries). Campaign, report, render and doctor
+``surfaces``, ``policies``, ``cost-models`` and ``movers`` (list the registries). Campaign, report, render and doctor
 commands live with the packages that implement them and are loaded when used, so the core
 stays free of their dependencies (see `costal.commands`).
 

@@ -314,7 +314,7 @@ def with_cost_model(policy: QueryPolicy, cost: str) -> QueryPolicy:
     A dataclass policy with ``spec`` and ``cost_model`` fields is copied with those replaced;
     any other object following the protocol is wrapped (`PricedPolicy`).
     """
-    names = {f.name for f in fields(policy)} if is_dataclass(policy) and not isinstance(policy, type) else set()
+    names: set[str] = {f.name for f in fields(policy)} if is_dataclass(policy) and not isinstance(policy, type) else set()
     if {"spec", "cost_model"} <= names:
         return replace(policy, cost_model=cost, spec=f"{policy.spec}@{cost}")  # type: ignore[type-var]
     return PricedPolicy(policy, cost)
