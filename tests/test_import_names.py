@@ -124,3 +124,23 @@ def test_every_private_import_name_has_its_type_stub() -> None:
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "dist_stubs.py"), "--check"], capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def _absolute_imports(package: str) -> list[str]:
+    import ast
+
+    found = []
+    for path in sorted((REPO / package).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module else [])
+            found += [f"{path.relative_to(REPO)}:{node.lineno} {name}" for name in names
+                      if name.split(".")[0] in ("models", "rover_sim", "experiments")]
+    return found
+
+
+@pytest.mark.parametrize("package", ["costal", "experiments", "models", "rover_sim"])
+def test_no_module_imports_a_shadowable_name(package: str) -> None:
+    """costal and experiments import the lower packages as ``costal._dist.*``; inside a package,
+    modules import each other relatively (``from .config import ...``)."""
+    assert _absolute_imports(package) == []
