@@ -101,10 +101,10 @@ class RunSpec:
     trial: int
 
     def __post_init__(self) -> None:
-        if isinstance(self.policy, str):
-            if not self.policy.strip():
-                raise InputError(f"RunSpec policy must be a policy spec such as 'constrained:2', got {self.policy!r}")
-        else:
+        if not isinstance(self.policy, str | QueryPolicy) or isinstance(self.policy, str) and not self.policy.strip():
+            raise InputError(f"RunSpec policy must be a policy spec such as 'constrained:2', got {self.policy!r} "
+                             "(or an object following costal.policies.QueryPolicy: spec, cost_model, select)")
+        if not isinstance(self.policy, str):
             resolve_policy(self.policy)
         object.__setattr__(self, "trial", check_whole(self.trial, name="RunSpec trial", low=0, high=TRIAL_MAX))
 

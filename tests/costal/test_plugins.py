@@ -76,7 +76,7 @@ def test_run_spec_takes_a_policy_object_and_names_runs_by_its_spec() -> None:
 
 
 @pytest.mark.parametrize("bad, message", [
-    (object(), "does not follow costal.policies.QueryPolicy"),
+    (object(), "or an object following costal.policies.QueryPolicy"),
     (PlainMaxVariance(spec=""), "spec must be a non-empty string"),
 ])
 def test_run_spec_rejects_an_object_that_does_not_follow_the_protocol(bad: object, message: str) -> None:
