@@ -1,7 +1,7 @@
 """The ``costal`` command line.
 
 Subcommands: ``run`` (Algorithm 1 for one surface, several policies and trials in lockstep),
-``surfaces`` and ``policies`` (list the registries). Campaign, report, render and doctor
+``surfaces``, ``policies``, ``cost-models`` and ``movers`` (list the registries). Campaign, report, render and doctor
 commands live with the packages that implement them and are loaded when used, so the core
 stays free of their dependencies (see `costal.commands`).
 
@@ -121,7 +121,7 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 def _model_errors() -> tuple[type[BaseException], ...]:
     """`models` errors that escaped a handler: input problems (2) or numerical failures (4)."""
     try:
-        from models.errors import ModelError
+        from costal._dist.models.errors import ModelError
     except ImportError:  # pragma: no cover - models is part of this distribution
         return ()
     return (ModelError,)
