@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from costal.surfaces.base import Surface
-from rover_sim.scale import WorldScale
+from costal._dist.rover_sim.scale import WorldScale
 
 SAMPLES_PER_MOVE = 24  # elevation samples along each candidate segment
 FEATURE_NAMES = ("path_m", "ascent_m", "descent_m", "turn_rad")

@@ -23,10 +23,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from costal.errors import InputError
-from rover_sim.controller import ControllerConfig
-from rover_sim.params import RoverParams
-from rover_sim.scale import WorldScale
-from rover_sim.terrain import TerrainConfig
+from costal._dist.rover_sim.controller import ControllerConfig
+from costal._dist.rover_sim.params import RoverParams
+from costal._dist.rover_sim.scale import WorldScale
+from costal._dist.rover_sim.terrain import TerrainConfig
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
