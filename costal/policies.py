@@ -277,6 +277,8 @@ def make_policy(spec: str, compat: Compat | None = None) -> QueryPolicy:
     from costal.costs import canonical_cost_spec
 
     body, at, cost = spec.strip().partition("@")
+    if any(c.isspace() for c in body):
+        raise InputError(f"policy spec {spec!r} holds spaces; write it without them, e.g. {''.join(body.split())!r}")
     name, sep, param = body.partition(":")
     policy = POLICIES.get(name).factory(param if sep else None, compat or Compat())
     if at:

@@ -148,8 +148,8 @@ class RunStore:
         try:
             header = read_json(path)
         except FileNotFoundError:
-            raise DataError(f"{self.root} is not a costal store: {HEADER} is missing; create one with "
-                            f"`costal campaign --preset quick --out {self.root}` or `costal run --out {self.root}`") from None
+            raise DataError(f"{self.root} is not a costal store: {HEADER} is missing; give the folder that "
+                            "`costal campaign --out` or `costal run --out` wrote") from None
         except ValueError as exc:
             raise DataError(f"{path} is unreadable ({exc}); rerun the campaign with --force to start over") from None
         if not isinstance(header, dict) or header.get("format") not in (FORMAT, *OLD_FORMATS):

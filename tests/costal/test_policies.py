@@ -219,3 +219,8 @@ def test_rank_index_in_the_loop_visits_the_position_of_the_argmax_as_a_grid_inde
             sampled.add(index)
         picks[compat.rank_index] = chosen
     assert picks[False] != picks[True]
+
+
+def test_a_spec_with_spaces_says_how_to_write_it() -> None:
+    with pytest.raises(InputError, match=r"policy spec 'constrained : 2' holds spaces; write it without them, e\.g\. 'constrained:2'"):
+        make_policy("constrained : 2")
