@@ -255,12 +255,7 @@ class DaskExecutor:
             completed = dask_completed(list(futures))
             for future in completed:
                 task, resubmits = futures.pop(future)
-                if future.status == "finished":
-                    outcome: Any = future.result()
-                elif future.status == "error":
-                    outcome = future.exception()
-                else:
-                    outcome = RuntimeError(f"the Dask task ended as {future.status!r}")
+                outcome = _outcome(future)
                 future.release()
                 if isinstance(outcome, KilledWorker) and resubmits < self.max_resubmits:
                     again = client.submit(fn, task, pure=False, retries=self.retries)
@@ -273,6 +268,26 @@ class DaskExecutor:
                 future.cancel()
             if owned:
                 client.close()
+
+
+def _outcome(future: Any) -> Any:
+    """The result of a completed Dask future, or the exception it ended with.
+
+    A future `as_completed` yielded is not final: its result lives on a worker, and when that
+    worker dies before the client fetched it the future turns ``lost`` and the scheduler
+    computes it again (without counting the death against ``allowed-failures``). ``result()``
+    waits for that recomputation, so a unit whose finished result was lost with a killed worker
+    is run again instead of being reported as failed; a recomputation that itself ends as
+    `KilledWorker` raises it here and `DaskExecutor.run` resubmits it.
+    """
+    from concurrent.futures import CancelledError
+
+    try:
+        return future.result()
+    except CancelledError:
+        return RuntimeError(f"the Dask task ended as {future.status!r}")
+    except Exception as exc:  # the unit's own exception, or KilledWorker
+        return exc
 
 
 def _one_line(exc: BaseException) -> str:

@@ -82,6 +82,42 @@ def test_a_killed_dask_worker_loses_no_unit(tmp_path: Path, allowed_failures: in
     assert_same_results(reference, out)
 
 
+def _second_run_waits(marks: str) -> int:
+    """A Dask task whose first run returns at once and whose recomputation blocks until the test
+    creates ``release`` (so the test sees the recomputation pending)."""
+    import time
+
+    first = Path(marks) / "ran"
+    if first.exists():
+        (Path(marks) / "recomputing").touch()
+        while not (Path(marks) / "release").exists():
+            time.sleep(0.05)
+        return 2
+    first.touch()
+    return 1
+
+
+def test_a_finished_result_lost_with_its_worker_is_computed_again(tmp_path: Path):
+    """The worker holding a finished, not yet fetched result is SIGKILLed; the future turns
+    ``lost`` and the executor must wait for the scheduler's recomputation, not report a failure
+    (with ``allowed-failures`` 0, as a campaign's first death would)."""
+    distributed = pytest.importorskip("distributed")
+    import dask
+    from experiments.executors import _outcome
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), distributed.LocalCluster(
+        processes=True, n_workers=2, threads_per_worker=1, dashboard_address=None
+    ) as cluster, distributed.Client(cluster, set_as_default=False) as client:
+        future = client.submit(_second_run_waits, str(tmp_path), pure=False)
+        wait_for(lambda: future.status == "finished", what="the task to finish")
+        (holder,) = client.who_has(future)[future.key]
+        os.kill(client.run(os.getpid, workers=[holder])[holder], signal.SIGKILL)
+        wait_for(lambda: (tmp_path / "recomputing").exists(), what="the scheduler to compute the lost result again")
+        assert future.status in ("lost", "pending")
+        (tmp_path / "release").touch()
+        assert _outcome(future) == 2
+
+
 def _free_port() -> int:
     import socket
 
