@@ -11,7 +11,9 @@ For a campaign that runs a surface under several names at different world scales
   converged) and of NRMSE at a common energy (every pair) at each scale with its
   95% paired bootstrap CI (`experiments.stats.compare`, the statistics of ``statistics.md``), and
   whether the order of the pair is decided at a scale (CI wholly below or above 1) and flips
-  between scales (decided one way at one scale and the other way at another).
+  between scales (decided one way at one scale and the other way at another);
+- what a battery (the campaign's ``energy_budget``, else 2 kWh) buys per scale and policy,
+  projected from the measured energy and time per sample (`experiments.mission`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from .energy_split import energy_split, scale_groups, split_markdown
+from .mission import battery_markdown
 from .results import CampaignResults
 from .stats import MetricDef, compare, converged_flags, cost_traces, metric_defs, pairs, policy_summary
 
@@ -82,6 +85,7 @@ def scale_markdown(results: CampaignResults) -> str | None:
             lines.append(f"| {policy} | " + " | ".join(cells) + " |")
         for compared in (metric, defs[-1]):  # energy to convergence; NRMSE at a common energy (every pair)
             lines += _pair_table(results, names, compared, flags)
+        lines += battery_markdown(results, names)
     return "\n".join(lines) + "\n"
 
 

@@ -56,3 +56,31 @@ def test_a_campaign_at_two_scales_gets_an_energy_split_and_a_scales_page(tmp_pat
     page = (tmp_path / "c" / "report" / "scales.md").read_text()
     assert "| parabola-20m | 20.0 m per unit, 2.0 m per elevation unit | Earth, firm soil" in page
     assert "pairs flip between scales on energy to convergence" in page and "on NRMSE at a common energy" in page
+    assert "### What a 2 kWh battery buys" in page and "| parabola-20m (" in page
+
+
+def test_the_battery_table_projects_the_measured_energy_per_sample() -> None:
+    from types import SimpleNamespace
+
+    from experiments.mission import battery_rows
+
+    def run_rows(trial: int, walk_J: float, legs: list[tuple[float, float]]) -> pd.DataFrame:
+        rows = [{"phase": "init", "new_sample": True, "leg_energy_J": 0.0, "leg_duration_s": 0.0},
+                {"phase": "init", "new_sample": True, "leg_energy_J": walk_J, "leg_duration_s": 5.0}]
+        rows += [{"phase": "al", "new_sample": True, "leg_energy_J": e, "leg_duration_s": t} for e, t in legs]
+        return pd.DataFrame(rows).assign(surface="s", policy="p", trial=trial)
+
+    # Trial 0: 2 samples for 300 J in 30 s (150 J and 15 s each); trial 1: 2 samples for 500 J in 50 s.
+    records = pd.concat([run_rows(0, 100.0, [(100.0, 10.0), (200.0, 20.0)]),
+                         run_rows(1, 300.0, [(250.0, 25.0), (250.0, 25.0)])], ignore_index=True)
+    metrics = pd.DataFrame({"surface": "s", "policy": "p", "trial": [0, 1], "nrmse_final": [0.2, 0.4]})
+    rows = battery_rows(SimpleNamespace(records=records, metrics=metrics, policies=["p"]), "s", 10_000.0)
+    (row,) = rows.itertuples(index=False)
+    assert row.runs == 2 and row.budget_samples == 2
+    assert row.J_per_sample == pytest.approx(200.0) and row.s_per_sample == pytest.approx(20.0)
+    assert row.drive_W == pytest.approx(10.0) and row.walk_J == pytest.approx(200.0)
+    assert row.samples == pytest.approx((10_000.0 - 200.0) / 200.0)
+    half = 12.706204736174707 * 70.71067811865476 / np.sqrt(2)  # t_{0.975, 1} * sd / sqrt(n)
+    assert row.J_per_sample_ci == pytest.approx(half)
+    assert row.samples_lo == pytest.approx(9_800.0 / (200.0 + half)) and row.samples_hi == np.inf  # the interval of J per sample reaches 0
+    assert row.nrmse_end == pytest.approx(0.3)

@@ -1,0 +1,85 @@
+"""What a battery buys: each policy's measured energy and time per sample, projected to a mission.
+
+A run's iteration budget usually ends long before a real battery would, so the stored legs are
+read as rates: per run, the energy and the drive time of its query legs (the initial walk
+excluded) per sample taken, and the walk's own energy. Across trials, `battery_rows` gives the
+mean and 95% t interval of each (`experiments.report_budget.mean_ci`), the mean electrical power
+while driving, and the samples a battery of `capacity_J` would pay for after the walk,
+``(capacity - walk) / (J per sample)`` with the interval of the per-sample energy carried
+through. The projection assumes the per-sample cost stays what the budget measured (legs of a
+policy that roams, like ``conventional``, keep crossing the window; a local one's stay short);
+it is a rate, not a map: the NRMSE column is the one the runs reached at the end of their
+budget, the map a battery that outlasts the budget would at least make.
+
+Everything the rover's battery pays for is in the measured leg energy: locomotion, and the
+avionics idle load and the instrument's dwell where the rover's parameters set them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .report_budget import mean_ci
+from .results import CampaignResults
+
+DEFAULT_BATTERY_J = 2 * 3.6e6
+"""The battery of the table when the campaign sets no ``energy_budget``: 2 kWh."""
+
+
+def battery_rows(results: CampaignResults, surface: str, capacity_J: float) -> pd.DataFrame:
+    """One row per policy on `surface` (module docstring); empty without measured leg energy."""
+    r = results.records
+    r = r[r["surface"] == surface]
+    m = results.metrics
+    final = m[m["surface"] == surface].set_index(["policy", "trial"])["nrmse_final"]
+    rows = []
+    for policy in results.policies:
+        runs = []
+        for trial, run in r[r["policy"] == policy].groupby("trial", sort=True):
+            energy = run["leg_energy_J"].to_numpy(dtype=float)
+            if not np.isfinite(energy).any():
+                continue
+            query = (run["phase"] != "init").to_numpy()
+            samples = int(run.loc[query, "new_sample"].sum())
+            if samples == 0:
+                continue
+            duration = run["leg_duration_s"].to_numpy(dtype=float)
+            runs.append((np.nansum(energy[query]) / samples, np.nansum(duration[query]) / samples,
+                         np.nansum(energy[~query]), np.nansum(energy[query]) / max(np.nansum(duration[query]), 1e-12),
+                         samples, float(final.get((policy, trial), np.nan))))
+        if not runs:
+            continue
+        v = np.asarray(runs, dtype=float)
+        (e, t, walk, power, budget, _), (e_ci, t_ci, *_) = mean_ci(v)
+        left = capacity_J - walk
+        lo, hi = e - e_ci, e + e_ci  # NaN for one run; an interval reaching 0 J leaves no upper bound
+        rows.append({"policy": policy, "runs": len(runs), "J_per_sample": e, "J_per_sample_ci": e_ci,
+                     "s_per_sample": t, "s_per_sample_ci": t_ci, "walk_J": walk, "drive_W": power,
+                     "budget_samples": budget, "nrmse_end": float(np.nanmean(v[:, 5])),
+                     "samples": left / e, "samples_lo": left / hi,
+                     "samples_hi": left / lo if not lo <= 0 else np.inf})
+    return pd.DataFrame(rows)
+
+
+def battery_markdown(results: CampaignResults, names: list[str], capacity_J: float | None = None) -> list[str]:
+    """The battery table of every surface in `names`, as markdown lines (none without energy)."""
+    capacity = float(capacity_J or results.config.get("energy_budget_J") or DEFAULT_BATTERY_J)
+    lines = ["", f"### What a {capacity / 3.6e6:.3g} kWh battery buys (projected from the measured legs)", "",
+             "Per sample: mean over trials of each run's query-leg energy and drive time per sample (initial walk "
+             "excluded; mean and 95% t interval). Samples: `(battery - walk energy) / (J per sample)`, the interval "
+             "from that of J per sample: a projection of the measured rate, not a run (a surface has as many distinct "
+             "sample sites as grid points). NRMSE is the value at the end "
+             "of the runs' iteration budget, the map a battery that outlasts the budget makes at least.", "",
+             f"| surface | policy | runs | J per sample | s per sample | drive power W | walk kJ | samples in {capacity / 3.6e6:.3g} kWh | "
+             "budget samples | NRMSE at budget end |", "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = 0
+    for name in names:
+        points = len(results.grid(name))
+        for row in battery_rows(results, name, capacity).itertuples(index=False):
+            rows += 1
+            high = "unbounded" if row.samples_hi == np.inf else f"{row.samples_hi:,.0f}"
+            lines.append(f"| {name} ({points} points) | {row.policy} | {row.runs} | {row.J_per_sample:.4g} ± {row.J_per_sample_ci:.2g} | "
+                         f"{row.s_per_sample:.4g} ± {row.s_per_sample_ci:.2g} | {row.drive_W:.3g} | {row.walk_J / 1e3:.3g} | "
+                         f"{row.samples:,.0f} [{row.samples_lo:,.0f}, {high}] | {row.budget_samples:.0f} | {row.nrmse_end:.3g} |")
+    return lines if rows else []
