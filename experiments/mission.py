@@ -27,8 +27,13 @@ DEFAULT_BATTERY_J = 2 * 3.6e6
 """The battery of the table when the campaign sets no ``energy_budget``: 2 kWh."""
 
 
-def battery_rows(results: CampaignResults, surface: str, capacity_J: float) -> pd.DataFrame:
-    """One row per policy on `surface` (module docstring); empty without measured leg energy."""
+def battery_rows(results: CampaignResults, surface: str, capacity_J: float, *, paper_samples: int | None = None) -> pd.DataFrame:
+    """One row per policy on `surface` (module docstring); empty without measured leg energy.
+
+    With `paper_samples` (the paper's budget on the surface, N / 4), ``avionics_W`` is the
+    constant extra load at which the battery would pay for only that many samples:
+    ``((capacity - walk) / paper_samples - J per sample) / (s per sample)``.
+    """
     r = results.records
     r = r[r["surface"] == surface]
     m = results.metrics
@@ -58,7 +63,8 @@ def battery_rows(results: CampaignResults, surface: str, capacity_J: float) -> p
                      "s_per_sample": t, "s_per_sample_ci": t_ci, "walk_J": walk, "drive_W": power,
                      "budget_samples": budget, "nrmse_end": float(np.nanmean(v[:, 5])),
                      "samples": left / e, "samples_lo": left / hi,
-                     "samples_hi": left / lo if not lo <= 0 else np.inf})
+                     "samples_hi": left / lo if not lo <= 0 else np.inf,
+                     "avionics_W": (left / paper_samples - e) / t if paper_samples else np.nan})
     return pd.DataFrame(rows)
 
 
@@ -69,17 +75,20 @@ def battery_markdown(results: CampaignResults, names: list[str], capacity_J: flo
              "Per sample: mean over trials of each run's query-leg energy and drive time per sample (initial walk "
              "excluded; mean and 95% t interval). Samples: `(battery - walk energy) / (J per sample)`, the interval "
              "from that of J per sample: a projection of the measured rate, not a run (a surface has as many distinct "
-             "sample sites as grid points). NRMSE is the value at the end "
+             "sample sites as grid points). Avionics W for N/4 samples: the constant extra load (computer, radio, "
+             "heaters) at which the battery would pay for only the paper's budget of N / 4 samples on the surface, "
+             "`((battery - walk) / (N/4) - J per sample) / (s per sample)`. NRMSE is the value at the end "
              "of the runs' iteration budget, the map a battery that outlasts the budget makes at least.", "",
              f"| surface | policy | runs | J per sample | s per sample | drive power W | walk kJ | samples in {capacity / 3.6e6:.3g} kWh | "
-             "budget samples | NRMSE at budget end |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "avionics W for N/4 samples | budget samples | NRMSE at budget end |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = 0
     for name in names:
         points = len(results.grid(name))
-        for row in battery_rows(results, name, capacity).itertuples(index=False):
+        for row in battery_rows(results, name, capacity, paper_samples=points // 4).itertuples(index=False):
             rows += 1
             high = "unbounded" if row.samples_hi == np.inf else f"{row.samples_hi:,.0f}"
             lines.append(f"| {name} ({points} points) | {row.policy} | {row.runs} | {row.J_per_sample:.4g} ± {row.J_per_sample_ci:.2g} | "
                          f"{row.s_per_sample:.4g} ± {row.s_per_sample_ci:.2g} | {row.drive_W:.3g} | {row.walk_J / 1e3:.3g} | "
-                         f"{row.samples:,.0f} [{row.samples_lo:,.0f}, {high}] | {row.budget_samples:.0f} | {row.nrmse_end:.3g} |")
+                         f"{row.samples:,.0f} [{row.samples_lo:,.0f}, {high}] | {row.avionics_W:.3g} | {row.budget_samples:.0f} | "
+                         f"{row.nrmse_end:.3g} |")
     return lines if rows else []

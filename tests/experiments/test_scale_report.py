@@ -83,4 +83,7 @@ def test_the_battery_table_projects_the_measured_energy_per_sample() -> None:
     half = 12.706204736174707 * 70.71067811865476 / np.sqrt(2)  # t_{0.975, 1} * sd / sqrt(n)
     assert row.J_per_sample_ci == pytest.approx(half)
     assert row.samples_lo == pytest.approx(9_800.0 / (200.0 + half)) and row.samples_hi == np.inf  # the interval of J per sample reaches 0
-    assert row.nrmse_end == pytest.approx(0.3)
+    assert row.nrmse_end == pytest.approx(0.3) and np.isnan(row.avionics_W)
+    (with_paper,) = battery_rows(SimpleNamespace(records=records, metrics=metrics, policies=["p"]), "s", 10_000.0,
+                                 paper_samples=7).itertuples(index=False)
+    assert with_paper.avionics_W == pytest.approx((9_800.0 / 7 - 200.0) / 20.0)
