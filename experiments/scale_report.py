@@ -6,7 +6,9 @@ For a campaign that runs a surface under several names at different world scales
 - each scale and environment;
 - the energy split per scale and policy (`experiments.energy_split`: climbing, rolling, turning,
   rest);
-- per scale, the policies ranked by mean energy to convergence with 95% bootstrap CIs;
+- per scale, the policies ranked by mean energy to convergence with 95% bootstrap CIs, and by
+  mean NRMSE at each trial's common energy (the smallest total energy any policy of the trial
+  spent: every run counts, converged or not);
 - per pair of policies, the paired ratio of mean energy to convergence (pairs that both
   converged) and of NRMSE at a common energy (every pair) at each scale with its
   95% paired bootstrap CI (`experiments.stats.compare`, the statistics of ``statistics.md``), and
@@ -26,7 +28,8 @@ import pandas as pd
 from .energy_split import energy_split, scale_groups, split_markdown
 from .mission import battery_markdown
 from .results import CampaignResults
-from .stats import MetricDef, compare, converged_flags, cost_traces, metric_defs, pairs, policy_summary
+from .stats import (MetricDef, compare, converged_flags, cost_kind, cost_traces, mean_ci, metric_defs, nrmse_at, pairs,
+                    policy_summary)
 
 
 MIN_DECIDING_PAIRS = 3  # below this a paired bootstrap CI is degenerate: no verdict
@@ -83,10 +86,48 @@ def scale_markdown(results: CampaignResults) -> str | None:
                              f"#{ranks[n][policy]}: {s.mean * metric.scale:.3g} [{s.low * metric.scale:.3g}, {s.high * metric.scale:.3g}] "
                              f"({s.used}/{s.ok})")
             lines.append(f"| {policy} | " + " | ".join(cells) + " |")
+        lines += _common_energy_ranking(results, names)
         for compared in (metric, defs[-1]):  # energy to convergence; NRMSE at a common energy (every pair)
             lines += _pair_table(results, names, compared, flags)
         lines += battery_markdown(results, names)
     return "\n".join(lines) + "\n"
+
+
+def common_energy_nrmse(results: CampaignResults, surface: str) -> pd.DataFrame:
+    """Per trial in which every policy's run is stored, each policy's NRMSE at that trial's
+    common energy: the smallest total energy (or distance) any policy of the trial spent.
+    One row per trial, one column per policy."""
+    traces = cost_traces(results, surface)
+    m = results.metrics
+    ok = m[(m["surface"] == surface) & (m["status"] == "ok")]
+    rows = {}
+    for trial, group in ok.groupby("trial", sort=True):
+        keys = [(policy, int(trial)) for policy in results.policies]
+        if set(group["policy"]) != set(results.policies) or any(k not in traces for k in keys):
+            continue
+        spent = min(float(traces[k][0][-1]) for k in keys)
+        rows[int(trial)] = {k[0]: nrmse_at(*traces[k], spent) for k in keys}
+    return pd.DataFrame.from_dict(rows, orient="index", columns=results.policies)
+
+
+def _common_energy_ranking(results: CampaignResults, names: list[str]) -> list[str]:
+    """Every policy ranked per scale by mean NRMSE at each trial's common energy (all pairs count)."""
+    cost = "energy" if cost_kind(results) == "energy" else "distance"
+    lines = ["", f"### Ranking by NRMSE at each trial's common {cost} (mean over trials, 95% CI)", "",
+             f"Per trial, every policy's NRMSE after the last sample within the smallest total {cost} any policy of "
+             "that trial spent, so every run counts, converged or not (trials with a missing run are left out). "
+             "Differences between two policies are decided in the pair table below.", "",
+             "| policy | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    cells: dict[str, list[str]] = {p: [] for p in results.policies}
+    for name in names:
+        table = common_energy_nrmse(results, name)
+        stats_ = {p: mean_ci(table[p].to_numpy(dtype=float), key=f"scales/{name}/common-ranking/{p}") for p in results.policies}
+        order = sorted((p for p in results.policies if np.isfinite(stats_[p][0])), key=lambda p: stats_[p][0])
+        for policy in results.policies:
+            mean, lo, hi = stats_[policy]
+            cells[policy].append("no trial" if not np.isfinite(mean) else
+                                 f"#{order.index(policy) + 1}: {mean:.3f} [{lo:.3f}, {hi:.3f}] (n={len(table)})")
+    return lines + [f"| {p} | " + " | ".join(c) + " |" for p, c in cells.items()]
 
 
 def _pair_table(results: CampaignResults, names: list[str], metric: MetricDef, flags: pd.Series) -> list[str]:

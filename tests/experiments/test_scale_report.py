@@ -57,6 +57,20 @@ def test_a_campaign_at_two_scales_gets_an_energy_split_and_a_scales_page(tmp_pat
     assert "| parabola-20m | 20.0 m per unit, 2.0 m per elevation unit | Earth, firm soil" in page
     assert "pairs flip between scales on energy to convergence" in page and "on NRMSE at a common energy" in page
     assert "### What a 2 kWh battery buys" in page and "| parabola-20m (" in page
+    assert "### Ranking by NRMSE at each trial's common energy" in page
+    # The common energy of a trial is the smallest total any policy spent: that policy is read at
+    # its last fit, every other one at its last fit within that energy.
+    from experiments.scale_report import common_energy_nrmse
+    from experiments.stats import cost_traces
+
+    traces = cost_traces(results, "parabola-20m")
+    table = common_energy_nrmse(results, "parabola-20m")
+    assert list(table.index) == [0, 1] and list(table.columns) == results.policies
+    for trial in table.index:
+        spent = min(traces[(p, trial)][0][-1] for p in results.policies)
+        for policy in results.policies:
+            cost, nrmse = traces[(policy, trial)]
+            assert table.loc[trial, policy] == nrmse[cost <= spent][-1]
 
 
 def test_the_battery_table_projects_the_measured_energy_per_sample() -> None:
