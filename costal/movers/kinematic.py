@@ -5,12 +5,14 @@ waypoint off the surface's bounds is refused (`InputError` naming it), as the ro
 off its terrain: the loop turns that into a failed run.
 
 The path length is measured along the traversal surface: the straight planar segment is sampled
-every `sample_m` metres and its 3-D polyline length summed, so climbing over a bump costs more
-than the planar distance. Energy is not modelled here (NaN); the rover mover measures it.
+every `sample_m` metres (and at most `MAX_SAMPLES_PER_STEP` times per grid step, so a huge world
+scale or a tiny `sample_m` cannot exhaust memory) and its 3-D polyline length summed, so climbing
+over a bump costs more than the planar distance. Energy is not modelled here (NaN); the rover mover measures it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +20,10 @@ import numpy as np
 from costal.errors import InputError
 from costal.movers.base import Leg, MoverTraits, SequentialMoves
 from costal.surfaces.base import Surface
+
+MAX_SAMPLES_PER_STEP = 1024
+"""Most elevation samples per grid step of a leg: finer than the grid resolves nothing (the lunar
+window at its true scale, 250 m steps at 0.25 m, takes 1000)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -31,10 +37,10 @@ class KinematicConfig:
     sample_m: float = 0.25
 
     def __post_init__(self) -> None:
-        if not self.speed_mps > 0:
-            raise InputError(f"kinematic speed_mps must be > 0, got {self.speed_mps}")
-        if not self.sample_m > 0:
-            raise InputError(f"kinematic sample_m must be > 0, got {self.sample_m}")
+        for name in ("speed_mps", "sample_m"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+                raise InputError(f"kinematic {name} must be a finite number > 0, got {value!r}")
 
 
 class KinematicMover(SequentialMoves):
@@ -87,8 +93,10 @@ class KinematicMover(SequentialMoves):
                              f"surface (bounds {self.surface.bounds}); legs go between points of the surface")
 
     def _segment(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Points from `a` (included) towards `b` (excluded) every `sample_m` metres or less."""
+        """Points from `a` (included) towards `b` (excluded) every `sample_m` metres or less, at most
+        `MAX_SAMPLES_PER_STEP` per grid step."""
         length_m = float(np.linalg.norm(self.surface.world_scale.to_world_xy(b - a)))
-        count = max(1, int(np.ceil(length_m / self.config.sample_m)))
+        steps = float(np.linalg.norm(b - a)) / self.surface.dx
+        count = max(1, int(min(np.ceil(length_m / self.config.sample_m), np.ceil(steps * MAX_SAMPLES_PER_STEP))))
         t = np.arange(count) / count
         return a + t[:, None] * (b - a)

@@ -77,6 +77,18 @@ def test_a_bad_mover_option_is_one_line_naming_the_key(tmp_path: Path, capsys: p
     assert len(err) == 1 and "mover 'kinematic' does not take options ['speed']" in err[0]
 
 
+@pytest.mark.parametrize("option", ['speed_mps="fast"', "speed_mps=[1, 2]", "speed_mps={ a = 1 }", "speed_mps=true",
+                                    "speed_mps=inf", "sample_m=nan", "sample_m=-1"])
+def test_a_kinematic_option_of_the_wrong_type_or_range_is_one_line(option: str, tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "x"
+    assert main([*RUN, "--mover-option", option, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    name = option.partition("=")[0]
+    assert len(err) == 1 and f"kinematic {name} must be a finite number > 0, got" in err[0]
+    assert not out.exists()
+
+
 def test_toml_arrays_become_the_rovers_tuple_fields() -> None:
     pytest.importorskip("mujoco")
     from costal.movers import make_mover
