@@ -221,6 +221,10 @@ def check_values(values: Mapping[str, Any]) -> list[str]:
         problems.append("at least one surface is needed, e.g. [surfaces.townsend]")
     for dup in sorted({n for n in names if names.count(n) > 1}):
         problems.append(f"surface {dup!r} is listed more than once")
+    surface_slugs = [slug(n) for n in dict.fromkeys(names)]
+    for dup in sorted({s for s in surface_slugs if surface_slugs.count(s) > 1}):
+        problems.append(f"surfaces {[n for n in dict.fromkeys(names) if slug(n) == dup]} would share the folder name "
+                        f"{dup!r}; rename one")
     policies = list(values.get("policies", ()))
     if "policies" in values and not policies:
         problems.append('at least one policy is needed, e.g. policies = ["constrained:2"]')

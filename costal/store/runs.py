@@ -43,8 +43,10 @@ _SLUG = re.compile(r"[^A-Za-z0-9._-]+")
 
 
 def slug(text: str) -> str:
-    """A file-name-safe form of a policy or surface spec: ``constrained:2`` -> ``constrained-2``."""
-    return _SLUG.sub("-", text).strip("-") or "unnamed"
+    """A file-name-safe form of a policy or surface spec: ``constrained:2`` -> ``constrained-2``
+    (``.`` or ``..``, which would name a folder above, -> ``unnamed``)."""
+    name = _SLUG.sub("-", text).strip("-")
+    return name if name.strip(".") else "unnamed"
 
 
 @dataclass(frozen=True, kw_only=True)

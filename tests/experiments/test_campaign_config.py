@@ -106,6 +106,17 @@ def test_policy_slugs_are_file_names():
     assert slug("cost-weighted:0.5") == "cost-weighted-0.5"
 
 
+def test_surface_names_that_would_share_or_leave_the_runs_folder_are_refused():
+    assert slug(".") == slug("..") == "unnamed" and slug("..a") == "..a"
+    with pytest.raises(InputError) as info:
+        campaign_from_mapping({**TINY, "surfaces": {"p q": {"surface": "parabola", "world_scale": 5},
+                                                    "p-q": {"surface": "parabola", "world_scale": 20},
+                                                    "..": {"surface": "parabola"}, "unnamed": {"surface": "townsend"}}})
+    message = str(info.value)
+    assert "surfaces ['p q', 'p-q'] would share the folder name 'p-q'" in message
+    assert "surfaces ['..', 'unnamed'] would share the folder name 'unnamed'" in message
+
+
 def test_resolved_config_keeps_the_campaign_order():
     config = tiny(surfaces={"townsend": {}, "parabola": {"noise_variance": 0.0}})
     resolved = config.resolved()
