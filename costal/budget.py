@@ -165,8 +165,11 @@ class EnergyBudget:
             False when the leg overshot the battery and stopped the run (``"energy"``).
 
         Raises:
-            InputError: the leg's energy was not measured (NaN).
+            InputError: the leg's energy was not measured (NaN) or overflowed (infinite).
         """
+        if math.isinf(leg.energy_J):
+            raise InputError(f"a leg's energy is {leg.energy_J} J, which no battery meters; check the mover's power and "
+                             "dwell options (e.g. params.idle_power_W, params.sample_dwell_s)")
         if not math.isfinite(leg.energy_J):
             raise InputError("an energy budget needs a mover that measures leg energy (e.g. --mover rover); this leg's "
                              "energy is not measured")

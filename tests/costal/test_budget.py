@@ -197,6 +197,14 @@ def test_a_mover_that_measures_no_energy_is_refused(townsend: Surface) -> None:
                      config=dataclasses.replace(CONFIG, energy_budget_J=1e4))
 
 
+def test_a_leg_whose_energy_overflows_is_named_as_such_not_as_unmeasured(townsend: Surface) -> None:
+    # e.g. params.idle_power_W=1e308: the rover measures energy, but a leg's comes back infinite
+    mover = MeteredMover(townsend, factor=float("inf"))
+    with pytest.raises(InputError, match=r"^a leg's energy is inf J, which no battery meters; check the mover's power"):
+        run_lockstep(townsend, [RunSpec(policy="normalized", trial=0)], seed=0, mover=mover,
+                     config=dataclasses.replace(CONFIG, energy_budget_J=1e4))
+
+
 @pytest.mark.parametrize("value", [0.0, -5.0, float("inf"), True, "2kWh"])
 def test_loop_config_refuses_a_bad_battery(value: object) -> None:
     with pytest.raises(InputError, match="energy_budget_J"):
