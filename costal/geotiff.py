@@ -15,6 +15,9 @@ number, a non-numeric sample type, or a raster too large to read into memory.
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -98,13 +101,34 @@ def read_raster(path: str | Path, *, what: str, source_hint: str = "", dem: bool
     return _read_cached(path.resolve(), stat.st_mtime_ns, stat.st_size, what, dem)
 
 
+@contextmanager
+def _tifffile_log() -> Iterator[list[str]]:
+    """Collect what tifffile logs while a file is read (e.g. "invalid offset to first page" of a
+    truncated file) instead of letting it reach stderr: the error names it on its one line."""
+    messages: list[str] = []
+
+    class _Collect(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            messages.append(record.getMessage())
+
+    logger, handler = logging.getLogger("tifffile"), _Collect()
+    propagate = logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield messages
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
+
+
 @lru_cache(maxsize=16)
 def _read_cached(path: Path, mtime_ns: int, size: int, what: str, dem: bool) -> Raster:
     """Read once per (file, modification time, size, role) in a process; rasters are immutable."""
     import tifffile  # heavy codec stack: imported only when a raster is read
 
     try:
-        with tifffile.TiffFile(path) as tif:
+        with _tifffile_log() as logged, tifffile.TiffFile(path) as tif:
             page = tif.pages[0]
             shape = tuple(int(n) for n in page.shape)
             if int(np.prod(shape, dtype=float)) > _MAX_PIXELS:
@@ -117,7 +141,8 @@ def _read_cached(path: Path, mtime_ns: int, size: int, what: str, dem: bool) -> 
     except MemoryError:
         raise DataError(f"{what} {path} does not fit in memory; crop it to the area of interest") from None
     except Exception as exc:  # tifffile raises many kinds; all mean "not a usable GeoTIFF"
-        raise DataError(f"{what} {path} is not a readable GeoTIFF ({type(exc).__name__}: {exc})") from exc
+        detail = "; ".join([*logged, f"{type(exc).__name__}: {exc}"])
+        raise DataError(f"{what} {path} is not a readable GeoTIFF ({detail})") from exc
     if raw.ndim != 2:
         raise DataError(f"{what} {path} must be a single-band 2-D raster, got shape {raw.shape}")
     if raw.dtype.kind not in "iuf":

@@ -64,6 +64,14 @@ def test_not_a_tiff_and_missing_georeferencing(tmp_path):
         read_raster(plain, what="DEM")
 
 
+def test_a_truncated_tiff_is_one_error_naming_what_tifffile_saw(tmp_path, caplog):
+    cut = tmp_path / "cut.tif"
+    cut.write_bytes(b"II*\x00" + (99_498).to_bytes(4, "little") + b"\x00" * 100)  # first page beyond the end
+    with caplog.at_level("DEBUG"), pytest.raises(DataError, match=r"not a readable GeoTIFF \(.*invalid offset to first page"):
+        read_raster(cut, what="DEM")
+    assert not caplog.records  # nothing reaches the log (or, without handlers, stderr) besides the error
+
+
 def test_surface_from_a_pair_of_geotiffs(tmp_path):
     target = write_geotiff(tmp_path / "t.tif", smooth_field())
     dem = write_geotiff(tmp_path / "d.tif", (smooth_field() * 100).astype(np.float32))
