@@ -62,8 +62,9 @@ MOVERS.register("rover", _Factory(_rover, rover_traits()),
                 "4-wheel skid-steer rover in MuJoCo; measured path length and energy")
 
 
-def make_mover(name: str, surface: Surface, **options: Any) -> Mover:
-    """Build mover `name` bound to `surface` with keyword `options`.
+def make_mover(name: str, surface: Surface, /, **options: Any) -> Mover:
+    """Build mover `name` bound to `surface` with keyword `options` (which may be called ``name``
+    or ``surface`` too: the factory says whether it takes them).
 
     Raises:
         InputError: an unknown name, or options the factory does not take (one line, naming them).
@@ -72,7 +73,7 @@ def make_mover(name: str, surface: Surface, **options: Any) -> Mover:
     try:
         return factory(surface, **options)
     except TypeError as exc:
-        if "keyword argument" not in str(exc) and "positional argument" not in str(exc):
+        if not any(s in str(exc) for s in ("keyword argument", "positional argument", "multiple values for argument")):
             raise
         raise InputError(f"mover {name!r} does not take options {sorted(options)}: {exc}; "
                          "`costal movers` lists the movers, their docstrings the options") from exc

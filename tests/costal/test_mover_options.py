@@ -75,6 +75,10 @@ def test_a_bad_mover_option_is_one_line_naming_the_key(tmp_path: Path, capsys: p
     assert main([*RUN, "--mover-option", "speed=fast", "--out", str(tmp_path / "y")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "mover 'kinematic' does not take options ['speed']" in err[0]
+    for key in ("name", "surface"):  # the names of make_mover's own arguments
+        assert main([*RUN, "--mover-option", f"{key}=rover", "--out", str(tmp_path / key)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"mover 'kinematic' does not take options ['{key}']" in err[0]
 
 
 @pytest.mark.parametrize("option", ['speed_mps="fast"', "speed_mps=[1, 2]", "speed_mps={ a = 1 }", "speed_mps=true",
