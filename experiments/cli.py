@@ -170,7 +170,10 @@ def _dry_run(config: CampaignConfig, out: Path) -> int:
     from .preflight import prepare
     from .units import plan_units
 
+    from costal.store import RunStore
+
     prepared = prepare(config, out)
+    RunStore(out).refuse_foreign_files()  # as the campaign itself would, first thing
     units = plan_units(config)
     print(f"campaign {config.name!r}: {len(config.surfaces)} surface(s) x {len(config.policies)} policies x "
           f"{config.trials} trial(s) = {config.run_count} runs in {len(units)} unit(s); fingerprint {prepared.fingerprint[:12]}")

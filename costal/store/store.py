@@ -86,11 +86,7 @@ class RunStore:
         """
         store = cls(root)
         header = seal(header)
-        if store.holds_foreign_files():
-            raise InputError(
-                f"{store.root} is not empty and holds no costal store ({HEADER} is missing); costal never deletes "
-                "files it did not write, so choose a new or empty --out directory"
-            )
+        store.refuse_foreign_files()
         try:
             store.root.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -299,6 +295,14 @@ class RunStore:
             if isinstance(content, dict) and content.get("format") in (FORMAT, *OLD_FORMATS):
                 return True
         return False
+
+    def refuse_foreign_files(self) -> None:
+        """Raise `InputError` when `holds_foreign_files` (what `open` refuses first, before writing)."""
+        if self.holds_foreign_files():
+            raise InputError(
+                f"{self.root} is not empty and holds no costal store ({HEADER} is missing); costal never deletes "
+                "files it did not write, so choose a new or empty --out directory"
+            )
 
     def holds_foreign_files(self) -> bool:
         """`root` holds files, but neither a header nor anything else costal recognises as its own."""

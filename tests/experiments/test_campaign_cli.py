@@ -20,6 +20,18 @@ def test_dry_run_of_the_paper_preset(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert not (tmp_path / "p").exists()
 
 
+def test_dry_run_refuses_an_out_holding_files_costal_did_not_write(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    toml = tmp_path / "tiny.toml"
+    toml.write_text(TINY_TOML)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    assert main(["campaign", str(toml), "--out", str(mine), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is not empty and holds no costal store" in err[0]
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
 def test_overrides_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
     argv = ["campaign", "--preset", "quick", "--mover", "kinematic", "--trials", "1", "--surfaces", "parabola",
             "--policies", "conventional,normalized", "--out", str(tmp_path / "q"), "--dry-run"]
