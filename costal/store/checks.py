@@ -14,6 +14,7 @@ from typing import Any
 
 from costal.store.files import TEMP_OVERHEAD
 from costal.store.layout import GRIDS, KINDS, REPORT
+from costal.store.lock import LOCK_NAME
 from costal.store.runs import RunKey, slug
 
 _NAME_MAX = 255  # bytes per path component where the file system does not say (ext4, xfs, tmpfs)
@@ -65,8 +66,11 @@ def _limits(probe: Path) -> tuple[int, int]:
 
 
 def _link_problems(root: Path) -> list[str]:
-    """Dangling or looping symbolic links at `root` or above it."""
+    """Dangling or looping symbolic links at `root` or above it, and a lock file that is a link."""
     path = Path(os.path.abspath(root))
+    if os.path.islink(path / LOCK_NAME):
+        return [f"--out {root}: {path / LOCK_NAME} is a symbolic link, which costal never writes; remove it (costal "
+                "would overwrite what it points to)"]
     for candidate in [path, *path.parents]:
         if os.path.islink(candidate) and not os.path.exists(candidate):
             target = os.readlink(candidate)

@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from types import TracebackType
 
-from costal.errors import StoreBusy
+from costal.errors import InputError, StoreBusy
 from costal.store.files import storage_error
 
 LOCK_NAME = ".costal.lock"
@@ -43,6 +43,7 @@ class StoreLock:
         Raises:
             StoreBusy: another process holds it (the message names its pid).
             StorageError: the lock file cannot be created (read-only, full disk).
+            InputError: the lock file is a symbolic link.
         """
         fd = self._open()
         if fd is None:  # a read-only directory without a lock file: no writer can hold one there
@@ -77,12 +78,16 @@ class StoreLock:
         self.release()
 
     def _open(self) -> int | None:
+        """The lock file, opened without following a link (a writer would overwrite its target)."""
         try:
-            return os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            return os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
         except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise InputError(f"{self.path} is a symbolic link, which costal never writes; remove it (costal "
+                                 "would overwrite what it points to) and retry") from None
             if self.shared and exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
                 try:
-                    return os.open(self.path, os.O_RDONLY)
+                    return os.open(self.path, os.O_RDONLY | os.O_NOFOLLOW)
                 except FileNotFoundError:
                     return None
                 except OSError:

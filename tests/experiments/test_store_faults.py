@@ -133,6 +133,22 @@ def test_a_second_writer_and_a_report_are_refused_while_the_lock_is_held(referen
     assert run(tiny(), out).ran == 0  # released: the next writer goes ahead
 
 
+def test_a_lock_file_that_is_a_link_is_refused_and_its_target_kept(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    precious = tmp_path / "precious.txt"
+    precious.write_text("mine")
+    for out, argv in ((tmp_path / "r", ["run", "--surface", "parabola", "--policy", "normalized", "--budget", "2",
+                                        "--fit", "fast"]),
+                      (tmp_path / "c", ["campaign", _toml(tmp_path), "--workers", "0", "--no-progress"])):
+        out.mkdir()
+        (out / ".costal.lock").symlink_to(precious)
+        assert main([*argv, "--out", str(out)]) == 2
+        assert ".costal.lock is a symbolic link, which costal never writes" in _one_line(capsys)
+        assert sorted(p.name for p in out.iterdir()) == [".costal.lock"]
+    with pytest.raises(InputError, match="is a symbolic link"):  # a link made after the checks
+        StoreLock(tmp_path / "r").acquire()
+    assert precious.read_text() == "mine"
+
+
 _HOLDER = """
 import sys
 from costal.store import StoreLock
