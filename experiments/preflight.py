@@ -70,7 +70,8 @@ def prepare(config: CampaignConfig, out: Path) -> Prepared:
                                 "recipe": surface_recipe(spec.source, spec.factory_options)}
             surfaces[spec.name] = surface
         except CostalError as exc:
-            problems.append(f"surface {spec.name!r}: {_one_line(exc)}")
+            line = _one_line(exc)  # named once, when the message names the surface already
+            problems.append(line if line.startswith(f"surface {spec.name!r}") else f"surface {spec.name!r}: {line}")
         except (TypeError, ValueError, OSError) as exc:
             problems.append(f"surface {spec.name!r} with options {spec.options} cannot be built: {_one_line(exc)}")
     traits: MoverTraits | None = None
