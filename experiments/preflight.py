@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from costal.errors import CostalError, InputError
+from costal.errors import CostalError, InputError, StorageError
 from costal.movers import MoverTraits, declared_traits, mover_traits
 from costal.surfaces.base import Surface
 from .config import CampaignConfig
@@ -53,6 +53,8 @@ def prepare(config: CampaignConfig, out: Path) -> Prepared:
 
     Raises:
         InputError: listing every problem found.
+        StorageError: the same, when every problem is the file system's (read-only, not writable,
+            full), which exits 3 as `costal run` does.
     """
     from costal.budget import measures_energy
     from costal.movers import make_mover
@@ -102,10 +104,17 @@ def prepare(config: CampaignConfig, out: Path) -> Prepared:
         if problem:
             problems.append(problem)
     if problems:
-        raise InputError("the campaign cannot start:\n" + "\n".join(f"  - {p}" for p in problems))
+        message = "the campaign cannot start:\n" + "\n".join(f"  - {p}" for p in problems)
+        if all(isinstance(p, _FileSystemProblem) for p in problems):
+            raise StorageError(message)
+        raise InputError(message)
     fingerprint = config.fingerprint({name: info["digest"] for name, info in infos.items()})
     return Prepared(config=config, surfaces=infos, built=surfaces, fingerprint=fingerprint,
                     traits=traits or declared_traits(config.mover.name), warnings=tuple(warnings))
+
+
+class _FileSystemProblem(str):
+    """A problem of the file system under `out` (an environment fault), not of the input."""
 
 
 def writable_problem(out: Path) -> str | None:
@@ -126,10 +135,13 @@ def writable_problem(out: Path) -> str | None:
             probe = probe.parent
         if not probe.is_dir():
             return f"--out {out}: {probe} is a file, so nothing can be created under it; choose another --out"
+        read_only = bool(os.statvfs(probe).f_flag & os.ST_RDONLY)
     except OSError as exc:
-        return f"--out {out} cannot be checked ({exc.strerror or exc}); choose another --out"
+        return _FileSystemProblem(f"--out {out} cannot be checked ({exc.strerror or exc}); choose another --out")
+    if read_only:
+        return _FileSystemProblem(f"--out {out}: {probe} is on a read-only file system; choose a writable directory")
     if not os.access(probe, os.W_OK | os.X_OK):
-        return f"--out {out}: {probe} is not writable; choose a directory you can write to"
+        return _FileSystemProblem(f"--out {out}: {probe} is not writable; choose a directory you can write to")
     return None
 
 
@@ -169,8 +181,8 @@ def disk_problem(config: CampaignConfig, infos: dict[str, dict[str, Any]], out: 
     free = shutil.disk_usage(probe).free
     if needed <= free:
         return None
-    return (f"the results need ~{needed / _MB:.1f} MB in {probe}, {free / _MB:.1f} MB free; "
-            "free space or choose another --out")
+    return _FileSystemProblem(f"the results need ~{needed / _MB:.1f} MB in {probe}, {free / _MB:.1f} MB free; "
+                              "free space or choose another --out")
 
 
 def _one_line(exc: BaseException) -> str:

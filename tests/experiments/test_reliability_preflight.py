@@ -3,6 +3,7 @@ trajectories (with heading) are stored whole."""
 
 from __future__ import annotations
 
+import os
 import shutil
 from collections import namedtuple
 from pathlib import Path
@@ -11,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from costal.errors import DataError, InputError
+from costal.errors import DataError, InputError, StorageError, exit_status
 from experiments.config import CampaignConfig
 from experiments.preflight import expected_bytes, prepare
 from experiments.store import trajectory_frame
@@ -40,6 +41,18 @@ def test_not_enough_disk_is_one_of_the_collected_problems(tmp_path: Path, monkey
     message = str(info.value)
     assert message.startswith("the campaign cannot start:\n  - surface 'lunar'")
     assert f"  - the results need ~0.2 MB in {tmp_path}, 0.1 MB free; free space or choose another --out" in message
+    assert not (tmp_path / "out").exists()
+
+
+def test_file_system_problems_alone_are_an_environment_fault(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: _Usage(10**9, 10**9 - 50_000, 50_000))
+    with pytest.raises(StorageError, match="the results need ~0.2 MB") as info:  # exit 3, as `costal run`'s
+        prepare(tiny(), tmp_path / "out")
+    assert exit_status(info.value) == 3
+    read_only = type("Stat", (), {"f_flag": os.ST_RDONLY})()
+    monkeypatch.setattr("experiments.preflight.os.statvfs", lambda path: read_only)
+    with pytest.raises(StorageError, match=f"{tmp_path} is on a read-only file system; choose a writable directory"):
+        prepare(tiny(), tmp_path / "out")
     assert not (tmp_path / "out").exists()
 
 
