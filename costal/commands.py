@@ -168,6 +168,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for spec in policies:
         make_policy(spec, config.compat)  # validate every spec before any work
     keys = [RunKey(surface=args.surface, policy=p, trial=t) for t in range(args.trials) for p in policies]
+    check_render_paths(still=args.still, video=args.video)
     out = prepare_out_dir(args.out, keys, [args.surface])
     surface = get_surface(args.surface, **surface_options(args))
     budget = config.budget_for(surface)
@@ -193,6 +194,26 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"wrote {path}")
     failed = [r for r in results if not r.ok]
     return 1 if failed else 0
+
+
+def check_render_paths(*, still: str | None, video: str | None) -> None:
+    """``--still`` and ``--video`` name a PNG and an MP4 file that can be created, checked before any
+    computing (the renderer would refuse them only after the runs).
+
+    Raises:
+        InputError: a wrong extension, a directory, or a path under a file.
+    """
+    for flag, value, suffix in (("--still", still, ".png"), ("--video", video, ".mp4")):
+        if value is None:
+            continue
+        path = Path(value).expanduser()
+        if path.suffix.lower() != suffix:
+            raise InputError(f"{flag} {value!r}: give a file path ending in {suffix}")
+        if path.is_dir():
+            raise InputError(f"{flag} {value} is a directory; give a file path ending in {suffix}")
+        parent = next((p for p in path.parents if p.exists() or p.is_symlink()), None)
+        if parent is not None and not parent.is_dir():
+            raise InputError(f"{flag} {value} is under {parent}, which is not a directory; choose another path")
 
 
 def render_with_plugin(run_dir: Path, *, still: str | None, video: str | None) -> list[Path]:

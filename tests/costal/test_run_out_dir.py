@@ -53,6 +53,22 @@ def test_a_bad_out_is_refused_before_computing(tmp_path: Path, never_computes: N
     assert (tmp_path / "busy" / "notes.txt").read_text() == "mine"
 
 
+@pytest.mark.parametrize("flag, path, message", [
+    ("--still", "x.txt", "--still '{d}/x.txt': give a file path ending in .png"),
+    ("--video", "x.png", "--video '{d}/x.png': give a file path ending in .mp4"),
+    ("--still", "folder.png", "--still {d}/folder.png is a directory"),
+    ("--video", "file/x.mp4", "--video {d}/file/x.mp4 is under {d}/file, which is not a directory"),
+])
+def test_a_bad_render_path_is_refused_before_computing(tmp_path: Path, never_computes: None,
+                                                       capsys: pytest.CaptureFixture[str], flag: str, path: str,
+                                                       message: str):
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "folder.png").mkdir()
+    assert main([*RUN, flag, str(tmp_path / path), "--out", str(tmp_path / "run")]) == 2
+    assert message.format(d=tmp_path) in _error(capsys)
+    assert not (tmp_path / "run").exists() and (tmp_path / "file").read_text() == "x"
+
+
 @pytest.mark.parametrize("flag, free, message", [(os.ST_RDONLY, 10**9, "is on a read-only file system"),
                                                    (0, 0, "no space left on the device")])
 def test_a_read_only_or_full_out_is_an_environment_fault(tmp_path: Path, never_computes: None,
