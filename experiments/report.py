@@ -22,7 +22,8 @@ from pathlib import Path
 
 from costal.errors import DataError, InputError, StorageError
 from costal.store import REPORT, RunStore
-from costal.store.files import temporaries, write_bytes
+from costal.store.files import is_temporary, temporaries, write_bytes
+from costal.store.layout import INDEX
 from costal.store.lock import StoreLock
 from costal.store.store import write_index
 from .figures import path_policies, write_figures
@@ -63,12 +64,22 @@ def write_report(root: Path, *, out: Path | None = None, paths_surface: str | No
     folder = Path(out) if out is not None else root / REPORT
     if folder.exists() and not folder.is_dir():
         raise InputError(f"--out {folder} exists and is not a directory; choose a directory for the report")
+    if out is not None and folder.resolve() != (root / REPORT).resolve() and _holds_foreign_files(folder):
+        raise InputError(f"--out {folder} is not empty and holds no costal report; costal never overwrites files it "
+                         "did not write, so choose a new or empty directory")
     lock = _report_lock(root, folder, locked)
     try:
         return _write(root, folder, paths_surface, paths_trial, baselines)
     finally:
         if lock is not None:
             lock.release()
+
+
+def _holds_foreign_files(folder: Path) -> bool:
+    """`folder` holds files but no index of a report costal wrote there (`write_index`)."""
+    if not folder.is_dir() or (folder / INDEX).is_file():
+        return False
+    return any(not is_temporary(p) for p in folder.iterdir())
 
 
 def _report_lock(root: Path, folder: Path, locked: bool) -> StoreLock | None:

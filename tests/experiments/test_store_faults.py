@@ -213,6 +213,19 @@ def test_report_out_an_existing_file_is_one_line(reference: Path, tmp_path: Path
     assert "exists and is not a directory" in _one_line(capsys)
 
 
+def test_report_out_a_folder_of_someone_elses_files_is_refused(reference: Path, tmp_path: Path,
+                                                              capsys: pytest.CaptureFixture[str]):
+    mine = tmp_path / "docs"
+    mine.mkdir()
+    (mine / "README.md").write_text("my own notes")
+    assert main(["report", str(reference), "--out", str(mine)]) == 2
+    assert "is not empty and holds no costal report; costal never overwrites files it did not write" in _one_line(capsys)
+    assert sorted(p.name for p in mine.iterdir()) == ["README.md"] and (mine / "README.md").read_text() == "my own notes"
+    again = tmp_path / "again"
+    assert main(["report", str(reference), "--out", str(again)]) == 0
+    assert main(["report", str(reference), "--out", str(again)]) == 0  # costal's own report is rewritten
+
+
 def test_report_on_a_read_only_campaign(reference: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                        capsys: pytest.CaptureFixture[str]):
     out = copy_store(reference, tmp_path / "c")
