@@ -95,6 +95,8 @@ def load_campaign(source: str | Path) -> CampaignConfig:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{label} is not valid TOML ({exc}); fix the file (is it truncated?) and retry") from None
+    except RecursionError:
+        raise InputError(f"{label} nests arrays or tables too deeply to read; fix the file and retry") from None
     return campaign_from_mapping(data, label=label, base_dir=base)
 
 

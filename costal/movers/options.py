@@ -23,6 +23,8 @@ from costal.errors import InputError
 
 _SCALARS = (str, int, float, bool)
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
+MAX_DEPTH = 64
+"""Most tables an option may nest (a rover option nests two); deeper is a mistake, not a configuration."""
 
 
 def parse_value(text: str) -> Any:
@@ -32,20 +34,29 @@ def parse_value(text: str) -> Any:
         return tomllib.loads(f"value = {text}")["value"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise InputError(f"the option value {text[:40]!r}... nests arrays or tables too deeply to read") from None
 
 
 def parse_assignment(text: str, *, flag: str = "--mover-option") -> tuple[tuple[str, ...], Any]:
     """``KEY=VALUE`` as `(key path, value)`.
 
     Raises:
-        InputError: no ``=``, or a key part that is not a name (letters, digits, ``_``, ``-``).
+        InputError: no ``=``, a key part that is not a name (letters, digits, ``_``, ``-``), or
+            more than `MAX_DEPTH` parts.
     """
     key, sep, value = text.partition("=")
     parts = tuple(p.strip() for p in key.split("."))
     if not sep or not all(_KEY.match(p) for p in parts):
         raise InputError(f"{flag} {text!r} is not KEY=VALUE with KEY a name or dotted names (e.g. physics=reference "
                          "or params.chassis_mass_kg=30)")
-    return parts, parse_value(value.strip())
+    if len(parts) > MAX_DEPTH:
+        raise InputError(f"{flag} {key[:40]}...: KEY has {len(parts)} dotted parts, more than the {MAX_DEPTH} an "
+                         "option may nest")
+    try:
+        return parts, parse_value(value.strip())
+    except InputError as exc:
+        raise InputError(f"{flag} {key[:40]}: {exc}") from None
 
 
 def set_option(options: Mapping[str, Any], path: tuple[str, ...], value: Any, *, flag: str = "--mover-option") -> dict[str, Any]:
@@ -79,13 +90,16 @@ def apply_assignments(options: Mapping[str, Any], assignments: list[str] | None,
     return out
 
 
-def option_problems(options: Mapping[str, Any], prefix: str = "mover") -> list[str]:
-    """One line per value that is no TOML scalar, array of scalars or table, naming its dotted key."""
+def option_problems(options: Mapping[str, Any], prefix: str = "mover", _depth: int = 0) -> list[str]:
+    """One line per value that is no TOML scalar, array of scalars or table, naming its dotted key
+    (and one for tables nested more than `MAX_DEPTH` deep)."""
+    if _depth >= MAX_DEPTH:
+        return [f"{prefix[:60]}... nests tables more than {MAX_DEPTH} deep; no mover option goes that deep"]
     problems = []
     for key, value in options.items():
         where = f"{prefix}.{key}"
         if isinstance(value, Mapping):
-            problems += option_problems(value, where)
+            problems += option_problems(value, where, _depth + 1)
         elif isinstance(value, (list, tuple)):
             bad = [v for v in value if not isinstance(v, _SCALARS)]
             if bad:

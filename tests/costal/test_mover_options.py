@@ -35,6 +35,20 @@ def test_assignments_nest_merge_and_name_the_key_of_a_conflict() -> None:
         "mover.params.size must be an array of strings, numbers or booleans, got {'a': 1} in it"]
 
 
+def test_options_nested_beyond_reason_are_one_line_not_a_recursion_error() -> None:
+    with pytest.raises(InputError, match=r"^--mover-option a\.a.*: KEY has 1500 dotted parts, more than the 64"):
+        apply_assignments({}, [".".join(["a"] * 1500) + "=1"])
+    with pytest.raises(InputError, match=r"^--mover-option speed_mps: the option value .* nests arrays or tables too deeply"):
+        apply_assignments({}, ["speed_mps=" + "[" * 2000 + "]" * 2000])
+    with pytest.raises(InputError, match=r"^--mover-option x\.a\.a.*\.\.\. nests tables more than 64 deep"):
+        apply_assignments({}, ["x=" + "{a=" * 100 + "1" + "}" * 100])
+    deep: dict[str, object] = {"b": 1}
+    for _ in range(1500):  # [mover.a.a.a...] headers build this without recursion
+        deep = {"a": deep}
+    [problem] = option_problems(deep)
+    assert problem.startswith("mover.a.a.a") and problem.endswith("nests tables more than 64 deep; no mover option goes that deep")
+
+
 def test_toml_mover_tables_nest_and_may_sit_under_options() -> None:
     base = {"trials": 1, "policies": ["normalized"], "surfaces": {"parabola": {}}}
     config = campaign_from_mapping({**base, "mover": {"name": "rover", "physics": "reference",

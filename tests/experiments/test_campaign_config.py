@@ -62,6 +62,13 @@ def test_truncated_or_malformed_toml(tmp_path: Path, text: str):
         load_campaign(path)
 
 
+def test_a_file_nested_too_deeply_to_parse_is_one_error(tmp_path: Path):
+    path = tmp_path / "deep.toml"
+    path.write_text(TINY_TOML + "[extra]\nx = " + "[" * 3000 + "]" * 3000 + "\n")
+    with pytest.raises(InputError, match="deep.toml nests arrays or tables too deeply to read; fix the file and retry"):
+        load_campaign(path)
+
+
 def test_unknown_preset_lists_presets():
     with pytest.raises(InputError, match="unknown preset 'nope'.*paper"):
         load_campaign("nope")
