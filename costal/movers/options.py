@@ -4,7 +4,7 @@ A mover's options are keyword arguments of its factory. A structured option is a
 fields: the rover's ``params`` (`RoverParams`), ``terrain``, ``physics``, ``controller``,
 ``limits`` and ``world_scale``, e.g. ``[mover.params] chassis_mass_kg = 30`` in a campaign file,
 or ``--mover-option params.chassis_mass_kg=30`` on the command line. A value is a TOML scalar
-(string, number, boolean), an array of them, or a table; tables nest to any depth.
+(string, number, boolean), an array of them, or a table; tables nest up to `MAX_DEPTH` (64) deep.
 
 `parse_assignment` reads one ``KEY=VALUE`` (``KEY`` dotted into nested tables, ``VALUE`` parsed
 as a TOML value, a bare word such as ``reference`` taken as a string); `set_option` merges it into
