@@ -129,6 +129,10 @@ def campaign_from_mapping(data: dict[str, Any], *, label: str = "campaign", base
     Raises:
         InputError: listing every problem found and the valid keys.
     """
+    deep = _too_deep(data)
+    if deep is not None:  # every message below shows values, and a value this deep cannot be shown
+        raise InputError(f"{label}: {'.'.join(deep[:6])}... nests tables or arrays more than {_MAX_NESTING} deep; "
+                         "no campaign key goes that deep")
     problems: list[str] = []
     good = _top_level(data, problems)
     kwargs: dict[str, Any] = {k: good[k] for k in ("name", "description", "seed", "trials", "chunk_trials", "budget", "energy_budget")
@@ -139,6 +143,22 @@ def campaign_from_mapping(data: dict[str, Any], *, label: str = "campaign", base
     if problems:
         raise InputError(f"{label}: {len(problems)} problem(s):\n" + "\n".join(f"  - {p}" for p in problems))
     return CampaignConfig(**kwargs)
+
+
+_MAX_NESTING = 100  # tables and arrays: a mover option's 64 under [mover.options], with room to spare
+
+
+def _too_deep(data: dict[str, Any]) -> tuple[str, ...] | None:
+    """The key path of a table or array nested more than `_MAX_NESTING` deep in `data`, or None
+    (walked without recursion: table headers build any depth without it)."""
+    stack: list[tuple[object, tuple[str, ...]]] = [(data, ())]
+    while stack:
+        node, path = stack.pop()
+        if len(path) > _MAX_NESTING:
+            return path
+        items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+        stack.extend((value, (*path, str(key))) for key, value in items if isinstance(value, (dict, list)))
+    return None
 
 
 def _top_level(data: dict[str, Any], problems: list[str]) -> dict[str, Any]:

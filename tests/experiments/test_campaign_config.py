@@ -67,6 +67,10 @@ def test_a_file_nested_too_deeply_to_parse_is_one_error(tmp_path: Path):
     path.write_text(TINY_TOML + "[extra]\nx = " + "[" * 3000 + "]" * 3000 + "\n")
     with pytest.raises(InputError, match="deep.toml nests arrays or tables too deeply to read; fix the file and retry"):
         load_campaign(path)
+    for table in ("surfaces.townsend", "energy_budget", "walk.steps", "mover"):  # headers nest without recursion
+        path.write_text(TINY_TOML.replace('mover = "kinematic"\n', "") + f"[{table}.{'.'.join(['a'] * 1500)}]\nb = 1\n")
+        with pytest.raises(InputError, match=rf"deep.toml: {table}\.a\.a.*\.\.\. nests tables or arrays more than 100 deep"):
+            load_campaign(path)
 
 
 def test_unknown_preset_lists_presets():
