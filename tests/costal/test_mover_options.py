@@ -35,6 +35,20 @@ def test_assignments_nest_merge_and_name_the_key_of_a_conflict() -> None:
         "mover.params.size must be an array of strings, numbers or booleans, got {'a': 1} in it"]
 
 
+def test_options_nested_beyond_reason_are_one_line_not_a_recursion_error() -> None:
+    with pytest.raises(InputError, match=r"^--mover-option a\.a.*: KEY has 1500 dotted parts, more than the 64"):
+        apply_assignments({}, [".".join(["a"] * 1500) + "=1"])
+    with pytest.raises(InputError, match=r"^--mover-option speed_mps: the option value .* nests arrays or tables too deeply"):
+        apply_assignments({}, ["speed_mps=" + "[" * 2000 + "]" * 2000])
+    with pytest.raises(InputError, match=r"^--mover-option x\.a\.a.*\.\.\. nests tables more than 64 deep"):
+        apply_assignments({}, ["x=" + "{a=" * 100 + "1" + "}" * 100])
+    deep: dict[str, object] = {"b": 1}
+    for _ in range(1500):  # [mover.a.a.a...] headers build this without recursion
+        deep = {"a": deep}
+    [problem] = option_problems(deep)
+    assert problem.startswith("mover.a.a.a") and problem.endswith("nests tables more than 64 deep; no mover option goes that deep")
+
+
 def test_toml_mover_tables_nest_and_may_sit_under_options() -> None:
     base = {"trials": 1, "policies": ["normalized"], "surfaces": {"parabola": {}}}
     config = campaign_from_mapping({**base, "mover": {"name": "rover", "physics": "reference",
@@ -75,6 +89,22 @@ def test_a_bad_mover_option_is_one_line_naming_the_key(tmp_path: Path, capsys: p
     assert main([*RUN, "--mover-option", "speed=fast", "--out", str(tmp_path / "y")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "mover 'kinematic' does not take options ['speed']" in err[0]
+    for key in ("name", "surface"):  # the names of make_mover's own arguments
+        assert main([*RUN, "--mover-option", f"{key}=rover", "--out", str(tmp_path / key)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"mover 'kinematic' does not take options ['{key}']" in err[0]
+
+
+@pytest.mark.parametrize("option", ['speed_mps="fast"', "speed_mps=[1, 2]", "speed_mps={ a = 1 }", "speed_mps=true",
+                                    "speed_mps=inf", "sample_m=nan", "sample_m=-1"])
+def test_a_kinematic_option_of_the_wrong_type_or_range_is_one_line(option: str, tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "x"
+    assert main([*RUN, "--mover-option", option, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    name = option.partition("=")[0]
+    assert len(err) == 1 and f"kinematic {name} must be a finite number > 0, got" in err[0]
+    assert not out.exists()
 
 
 def test_toml_arrays_become_the_rovers_tuple_fields() -> None:

@@ -62,6 +62,17 @@ def test_truncated_or_malformed_toml(tmp_path: Path, text: str):
         load_campaign(path)
 
 
+def test_a_file_nested_too_deeply_to_parse_is_one_error(tmp_path: Path):
+    path = tmp_path / "deep.toml"
+    path.write_text(TINY_TOML + "[extra]\nx = " + "[" * 3000 + "]" * 3000 + "\n")
+    with pytest.raises(InputError, match="deep.toml nests arrays or tables too deeply to read; fix the file and retry"):
+        load_campaign(path)
+    for table in ("surfaces.townsend", "energy_budget", "walk.steps", "mover"):  # headers nest without recursion
+        path.write_text(TINY_TOML.replace('mover = "kinematic"\n', "") + f"[{table}.{'.'.join(['a'] * 1500)}]\nb = 1\n")
+        with pytest.raises(InputError, match=rf"deep.toml: {table}\.a\.a.*\.\.\. nests tables or arrays more than 100 deep"):
+            load_campaign(path)
+
+
 def test_unknown_preset_lists_presets():
     with pytest.raises(InputError, match="unknown preset 'nope'.*paper"):
         load_campaign("nope")
@@ -104,6 +115,17 @@ def test_units_depend_on_the_config_only():
 def test_policy_slugs_are_file_names():
     assert slug("constrained:2") == "constrained-2"
     assert slug("cost-weighted:0.5") == "cost-weighted-0.5"
+
+
+def test_surface_names_that_would_share_or_leave_the_runs_folder_are_refused():
+    assert slug(".") == slug("..") == "unnamed" and slug("..a") == "..a"
+    with pytest.raises(InputError) as info:
+        campaign_from_mapping({**TINY, "surfaces": {"p q": {"surface": "parabola", "world_scale": 5},
+                                                    "p-q": {"surface": "parabola", "world_scale": 20},
+                                                    "..": {"surface": "parabola"}, "unnamed": {"surface": "townsend"}}})
+    message = str(info.value)
+    assert "surfaces ['p q', 'p-q'] would share the folder name 'p-q'" in message
+    assert "surfaces ['..', 'unnamed'] would share the folder name 'unnamed'" in message
 
 
 def test_resolved_config_keeps_the_campaign_order():

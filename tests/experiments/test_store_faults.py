@@ -133,6 +133,22 @@ def test_a_second_writer_and_a_report_are_refused_while_the_lock_is_held(referen
     assert run(tiny(), out).ran == 0  # released: the next writer goes ahead
 
 
+def test_a_lock_file_that_is_a_link_is_refused_and_its_target_kept(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    precious = tmp_path / "precious.txt"
+    precious.write_text("mine")
+    for out, argv in ((tmp_path / "r", ["run", "--surface", "parabola", "--policy", "normalized", "--budget", "2",
+                                        "--fit", "fast"]),
+                      (tmp_path / "c", ["campaign", _toml(tmp_path), "--workers", "0", "--no-progress"])):
+        out.mkdir()
+        (out / ".costal.lock").symlink_to(precious)
+        assert main([*argv, "--out", str(out)]) == 2
+        assert ".costal.lock is a symbolic link, which costal never writes" in _one_line(capsys)
+        assert sorted(p.name for p in out.iterdir()) == [".costal.lock"]
+    with pytest.raises(InputError, match="is a symbolic link"):  # a link made after the checks
+        StoreLock(tmp_path / "r").acquire()
+    assert precious.read_text() == "mine"
+
+
 _HOLDER = """
 import sys
 from costal.store import StoreLock
@@ -195,6 +211,19 @@ def test_report_out_an_existing_file_is_one_line(reference: Path, tmp_path: Path
     (tmp_path / "r").write_text("x")
     assert main(["report", str(reference), "--out", str(tmp_path / "r")]) == 2
     assert "exists and is not a directory" in _one_line(capsys)
+
+
+def test_report_out_a_folder_of_someone_elses_files_is_refused(reference: Path, tmp_path: Path,
+                                                              capsys: pytest.CaptureFixture[str]):
+    mine = tmp_path / "docs"
+    mine.mkdir()
+    (mine / "README.md").write_text("my own notes")
+    assert main(["report", str(reference), "--out", str(mine)]) == 2
+    assert "is not empty and holds no costal report; costal never overwrites files it did not write" in _one_line(capsys)
+    assert sorted(p.name for p in mine.iterdir()) == ["README.md"] and (mine / "README.md").read_text() == "my own notes"
+    again = tmp_path / "again"
+    assert main(["report", str(reference), "--out", str(again)]) == 0
+    assert main(["report", str(reference), "--out", str(again)]) == 0  # costal's own report is rewritten
 
 
 def test_report_on_a_read_only_campaign(reference: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
