@@ -13,7 +13,9 @@ included), with the constants the run drove with (its `[mover]` options' `RoverP
   heading change the rover made (`sum |d yaw|` of the stored trajectories);
 - rest: measured electrical energy minus those three: start-and-stop (wheels spinning up and
   locking, braking work that is not regenerated), copper losses at cruise, slip and path
-  corrections, and turning losses beyond the ideal scrub.
+  corrections, and turning losses beyond the ideal scrub. It can be slightly negative on long
+  legs over relief (measured: -1.9 % for `conventional` on the lunar window at true scale):
+  downhill, gravity pays part of the rolling work, and the climbing term credits no descent.
 
 Shares are ratios of sums over the runs of one surface and policy (energy-weighted), so long
 legs count for what they cost. `scale_markdown` writes the ``scales.md`` page of a campaign that

@@ -69,7 +69,9 @@ def scale_markdown(results: CampaignResults) -> str | None:
                       "Climbing `m g sum(dz+) / eta`, rolling `C_rr m g L / eta`, turning: the ideal skid-steer scrub and "
                       "copper energy per radian times the heading change driven, rest: the remainder (start and stop, "
                       "copper losses at cruise, slip, turning beyond the ideal); shares of the summed energy of every "
-                      "leg (initial walk included).", "",
+                      "leg (initial walk included). The rest can be slightly negative on long legs over relief: going "
+                      "downhill, gravity pays part of the rolling work, which the climbing term (no credit for "
+                      "descents) does not count.", "",
                       *split_markdown(rows, results)]
         lines += ["", f"### Ranking by {metric.label} ({metric.unit}; mean over converged runs, 95% CI)", "",
                   "| policy | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
