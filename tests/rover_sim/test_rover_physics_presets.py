@@ -1,9 +1,8 @@
-"""Physics presets: ``reference`` reproduces the earlier legs bit for bit, ``fast`` agrees with it."""
+"""Physics presets: ``reference`` reproduces the earlier legs (to floating point's last bits), ``fast`` agrees with it."""
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 
 import numpy as np
@@ -16,15 +15,21 @@ from rover_sim.compare import LegTask, compare_worlds
 from rover_sim.world import PHYSICS_PRESETS, PhysicsConfig, physics_preset
 
 # The first leg of a Townsend run, driven with the settings every rover result had before the
-# fast preset existed (recorded with that code): grid point (2.0, 1.75) to (2.25, 1.75).
+# fast preset existed (energy and duration recorded with that code): grid point (2.0, 1.75) to
+# (2.25, 1.75). On one machine the leg is reproduced bit for bit; another x86-64 CPU (AVX-512)
+# gives the same duration and samples and an energy 2.6e-14 apart, the last bits of floating
+# point, so values are held to 1e-12 relative (a change of physics moves them by far more). The
+# trajectory's last row and column sums (t, x, y, z, yaw) were recorded on the second machine.
 _REFERENCE_LEG = {
     "start": (2.0, 1.75),
     "goal": (2.25, 1.75),
     "energy_J": 332.38948481037835,
     "duration_s": 3.899999999999917,
     "samples": 79,
-    "trajectory_sha256": "4b0fe020818f6f82aaf80658ac59a1a1e4e73319767ed7a0ac098d5e57212e27",
+    "last_row": (3.899999999999917, 13.32110561186924, 10.41218047979584, -1.0570364048780583, -0.03310900657247886),
+    "column_sums": (154.04999999999671, 1010.5233609031118, 825.4676875530637, -92.22756376124104, -2.2020326456006396),
 }
+_SAME_MACHINE_BITS = 1e-12  # relative: floating point's last bits across CPUs
 _SOLVER_FIELDS = {"tolerance", "ls_tolerance", "jacobian", "islands"}  # all a preset may change
 
 
@@ -73,16 +78,17 @@ def test_physics_option_as_a_name_or_a_mapping_over_a_preset() -> None:
     assert rover_world(surface, {"physics": {"preset": "fast", "islands": True}}).physics.islands
 
 
-def test_reference_reproduces_the_previous_leg_bit_for_bit() -> None:
+def test_reference_reproduces_the_previous_leg() -> None:
     leg = RoverMover(get_surface("townsend"), physics="reference").move(
         0, np.array(_REFERENCE_LEG["start"]), np.array(_REFERENCE_LEG["goal"])
     )
     assert leg.reason == "arrived"
-    assert leg.energy_J == _REFERENCE_LEG["energy_J"]
-    assert leg.duration_s == _REFERENCE_LEG["duration_s"]
-    assert len(leg.trajectory) == _REFERENCE_LEG["samples"]
-    digest = hashlib.sha256(np.ascontiguousarray(leg.trajectory).tobytes()).hexdigest()
-    assert digest == _REFERENCE_LEG["trajectory_sha256"]
+    assert leg.energy_J == pytest.approx(_REFERENCE_LEG["energy_J"], rel=_SAME_MACHINE_BITS, abs=0)
+    assert leg.duration_s == pytest.approx(_REFERENCE_LEG["duration_s"], rel=_SAME_MACHINE_BITS, abs=0)
+    trajectory = np.asarray(leg.trajectory)
+    assert len(trajectory) == _REFERENCE_LEG["samples"]
+    np.testing.assert_allclose(trajectory[-1], _REFERENCE_LEG["last_row"], rtol=_SAME_MACHINE_BITS, atol=1e-12)
+    np.testing.assert_allclose(trajectory.sum(axis=0), _REFERENCE_LEG["column_sums"], rtol=_SAME_MACHINE_BITS, atol=1e-12)
 
 
 def test_fast_agrees_with_reference_leg_by_leg() -> None:
