@@ -41,7 +41,7 @@ def register_surface(name: str, factory: Callable[..., Surface], summary: str = 
     SURFACES.register(name, factory, summary or f"user surface {name}", origin=origin)
 
 
-def get_surface(name: str, **options: Any) -> Surface:
+def get_surface(name: str, /, **options: Any) -> Surface:
     """Build surface `name` (a registered name or a ``module:callable`` spec).
 
     Options are passed to the factory (e.g. ``lamp=``, ``dem=`` for ``lunar``), except

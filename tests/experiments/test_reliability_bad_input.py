@@ -148,6 +148,8 @@ CASES: list[tuple[str, Argv, str]] = [
      "kinematic speed_mps must be a finite number > 0, got [1]"),
     ("--mover-option name=rover", lambda d: _campaign(_tiny(d), d, "--mover-option", "name=rover"),
      "mover 'kinematic' does not take options ['name']"),
+    ("TOML surface option name", lambda d: _campaign(_tiny(d, "[surfaces.townsend]", '[surfaces.townsend]\nname = "x"'), d),
+     "surface 'townsend' does not accept options {{'name': 'x'}}"),
     # TOML files
     ("TOML unknown key", lambda d: _campaign(_tiny(d, "budget = 5", "budgt = 5"), d),
      "1 problem(s): - unknown keys ['budgt']; valid top-level keys: name, description, seed, trials"),
