@@ -2,7 +2,7 @@
 
 `run_campaign(config, out)` is the whole of ``costal campaign``, as named steps:
 
-1. `_check_names` checks every file name the campaign will write against the file system's
+1. `check_names` checks every file name the campaign will write against the file system's
    limits, then `experiments.preflight.prepare` every surface, the mover and `out` (all problems
    at once), before any work;
 2. `CampaignStore.open_campaign` takes the directory's lock (one writer at a time), creates it,
@@ -128,7 +128,7 @@ def run_campaign(
     log = log or _stderr
     out = Path(out).expanduser()
     units = plan_units(config)
-    _check_names(out, units, config)
+    check_names(out, units, config)
     prepared = prepare(config, out)
     for line in prepared.warnings:
         log(f"warning: {line}")
@@ -170,7 +170,7 @@ def _stderr(message: str) -> None:
     tqdm.write(message, file=sys.stderr)
 
 
-def _check_names(out: Path, units: list[WorkUnit], config: CampaignConfig) -> None:
+def check_names(out: Path, units: list[WorkUnit], config: CampaignConfig) -> None:
     """Every file name the campaign will write fits the file system (not found out at store time)."""
     keys = [key for unit in units for key in unit.runs()]
     problems = CampaignStore(out).check_writable(keys, [s.name for s in config.surfaces])

@@ -167,6 +167,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _dry_run(config: CampaignConfig, out: Path) -> int:
+    from .campaign import check_names
     from .preflight import prepare
     from .units import plan_units
 
@@ -175,6 +176,7 @@ def _dry_run(config: CampaignConfig, out: Path) -> int:
     prepared = prepare(config, out)
     RunStore(out).refuse_foreign_files()  # as the campaign itself would, first thing
     units = plan_units(config)
+    check_names(out, units, config)  # file names, lengths and a linked lock file, as the campaign checks them
     print(f"campaign {config.name!r}: {len(config.surfaces)} surface(s) x {len(config.policies)} policies x "
           f"{config.trials} trial(s) = {config.run_count} runs in {len(units)} unit(s); fingerprint {prepared.fingerprint[:12]}")
     for name, info in prepared.surfaces.items():

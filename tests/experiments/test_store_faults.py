@@ -138,7 +138,8 @@ def test_a_lock_file_that_is_a_link_is_refused_and_its_target_kept(tmp_path: Pat
     precious.write_text("mine")
     for out, argv in ((tmp_path / "r", ["run", "--surface", "parabola", "--policy", "normalized", "--budget", "2",
                                         "--fit", "fast"]),
-                      (tmp_path / "c", ["campaign", _toml(tmp_path), "--workers", "0", "--no-progress"])):
+                      (tmp_path / "c", ["campaign", _toml(tmp_path), "--workers", "0", "--no-progress"]),
+                      (tmp_path / "d", ["campaign", _toml(tmp_path), "--dry-run"])):  # the plan says what the run would
         out.mkdir()
         (out / ".costal.lock").symlink_to(precious)
         assert main([*argv, "--out", str(out)]) == 2
