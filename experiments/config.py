@@ -41,6 +41,12 @@ SOURCE_OPTION = "surface"
 with ``surface = "lunar"`` and ``world_scale = "true"``."""
 
 
+def _registered_surfaces() -> set[str]:
+    from costal.surfaces import SURFACES
+
+    return set(SURFACES.names())
+
+
 def _is_int(value: object) -> bool:
     return is_whole(value)
 
@@ -65,6 +71,10 @@ class SurfaceSpec:
         source = self.options.get(SOURCE_OPTION)
         if source is not None and (not isinstance(source, str) or not source.strip()):
             raise InputError(f"surfaces.{self.name}.{SOURCE_OPTION} must name a surface (e.g. \"lunar\"), got {source!r}")
+        if source is not None and source != self.name and self.name in _registered_surfaces():
+            raise InputError(f"surfaces.{self.name} is built from {source!r} but is named like the registered surface "
+                             f"{self.name!r}, so its results would read as that surface's; give it a label of its own, "
+                             f"e.g. [surfaces.{source}-variant]")
 
     @property
     def source(self) -> str:

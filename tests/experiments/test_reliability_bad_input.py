@@ -148,6 +148,8 @@ CASES: list[tuple[str, Argv, str]] = [
      "kinematic speed_mps must be a finite number > 0, got [1]"),
     ("--mover-option name=rover", lambda d: _campaign(_tiny(d), d, "--mover-option", "name=rover"),
      "mover 'kinematic' does not take options ['name']"),
+    ("TOML label shadows a registered surface", lambda d: _campaign(_tiny(d, "[surfaces.townsend]", '[surfaces.parabola]\nsurface = "townsend"'), d),
+     "surfaces.parabola is built from 'townsend' but is named like the registered surface 'parabola'"),
     ("TOML surface option name", lambda d: _campaign(_tiny(d, "[surfaces.townsend]", '[surfaces.townsend]\nname = "x"'), d),
      "surface 'townsend' does not accept options {{'name': 'x'}}"),
     # TOML files
