@@ -23,10 +23,10 @@ from costal.errors import InputError
 from costal.initialisation import WalkConfig
 from costal.limits import BUDGET_MAX, CAMPAIGN_RUNS_MAX, SEED_MAX, TRIALS_MAX, is_whole, whole_problem
 from costal.store.runs import slug
+from .surface_spec import SurfaceSpec, with_world_scales
 
 if TYPE_CHECKING:
     from costal.loop import LoopConfig
-    from costal.surfaces.base import Surface
     from costal._dist.models import FitConfig
 
 DEFAULT_CHUNK_TRIALS = 2
@@ -35,86 +35,8 @@ DEFAULT_CHUNK_TRIALS = 2
 _FIT_COUNT_MAX = {"iterations": 100_000, "max_jitter_tries": 20}
 """Upper bounds of the `models.FitConfig` counts a campaign file may set (the paper uses 100
 iterations): a typo such as ``iterations = 1e20`` is refused instead of running for ever."""
-OptionValue = str | int | float | bool
-SOURCE_OPTION = "surface"
-"""The surface option that names the factory when a table is a label: ``[surfaces.lunar-true]``
-with ``surface = "lunar"`` and ``world_scale = "true"``."""
-
-
-def _registered_surfaces() -> set[str]:
-    from costal.surfaces import SURFACES
-
-    return set(SURFACES.names())
-
-
 def _is_int(value: object) -> bool:
     return is_whole(value)
-
-
-@dataclass(frozen=True, kw_only=True)
-class SurfaceSpec:
-    """One surface of a campaign: a registry name (or ``module:callable``) and its options.
-
-    Args:
-        name: passed to `costal.surfaces.get_surface`.
-        options: keyword options of the surface factory, e.g. ``lamp=`` / ``dem=`` paths for
-            ``lunar`` (else ``$COSTAL_LUNAR_DIR``).
-    """
-
-    name: str
-    options: dict[str, OptionValue] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise InputError(f"a surface name must be a non-empty string, got {self.name!r}")
-        object.__setattr__(self, "options", dict(self.options))
-        source = self.options.get(SOURCE_OPTION)
-        if source is not None and (not isinstance(source, str) or not source.strip()):
-            raise InputError(f"surfaces.{self.name}.{SOURCE_OPTION} must name a surface (e.g. \"lunar\"), got {source!r}")
-        if source is not None and source != self.name and self.name in _registered_surfaces():
-            raise InputError(f"surfaces.{self.name} is built from {source!r} but is named like the registered surface "
-                             f"{self.name!r}, so its results would read as that surface's; give it a label of its own, "
-                             f"e.g. [surfaces.{source}-variant]")
-
-    @property
-    def source(self) -> str:
-        """The registry name (or ``module:callable``) the surface is built from: the ``surface``
-        option when given (one surface under several names, e.g. at several world scales), else
-        `name`."""
-        return str(self.options.get(SOURCE_OPTION, self.name))
-
-    @property
-    def factory_options(self) -> dict[str, OptionValue]:
-        """The options passed to `costal.surfaces.get_surface` (all but ``surface``)."""
-        return {k: v for k, v in self.options.items() if k != SOURCE_OPTION}
-
-    def build(self) -> Surface:
-        """The surface, named `name` when it is built from another name's factory."""
-        from costal.surfaces import get_surface
-
-        surface = get_surface(self.source, **self.factory_options)
-        if SOURCE_OPTION in self.options and surface.name != self.name:
-            surface = replace(surface, name=self.name)
-        return surface
-
-
-def _scaled(surfaces: Sequence[SurfaceSpec], entries: Sequence[str]) -> tuple[SurfaceSpec, ...]:
-    """`surfaces` with the ``--world-scale`` entries applied (later entries win)."""
-    names = [s.name for s in surfaces]
-    scales: dict[str | None, str] = {}
-    for entry in entries:
-        name, sep, value = entry.rpartition("=")
-        if sep and name not in names:
-            raise InputError(f"--world-scale {entry!r} names surface {name!r}, which this campaign does not run; "
-                             f"its surfaces: {', '.join(names)}")
-        if not value.strip():
-            raise InputError(f"--world-scale {entry!r} gives no scale; e.g. --world-scale 1000 or --world-scale lunar=true")
-        scales[name if sep else None] = value.strip()
-    out = []
-    for spec in surfaces:
-        chosen = scales.get(spec.name, scales.get(None))
-        out.append(spec if chosen is None else SurfaceSpec(name=spec.name, options={**spec.options, "world_scale": chosen}))
-    return tuple(out)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -417,7 +339,7 @@ class CampaignConfig:
         if energy_budget is not None:
             changes["energy_budget"] = energy_budget
         if world_scale:
-            changes["surfaces"] = _scaled(changes.get("surfaces", self.surfaces), world_scale)
+            changes["surfaces"] = with_world_scales(changes.get("surfaces", self.surfaces), world_scale)
         render = self.render
         if render is not None and ("surfaces" in changes or "policies" in changes or "trials" in changes):
             # The render request follows the campaign: drop choices the overrides removed.

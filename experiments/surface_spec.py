@@ -1,0 +1,99 @@
+"""One surface of a campaign (`SurfaceSpec`), and the ``--world-scale`` override of a campaign's surfaces.
+
+A ``[surfaces.NAME]`` table is a registered surface name (or ``module:callable``) with its
+factory options, or a label built from another surface through the ``surface`` option, e.g.
+``[surfaces.lunar-true]`` with ``surface = "lunar"`` and ``world_scale = "true"``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
+
+from costal.errors import InputError
+
+if TYPE_CHECKING:
+    from costal.surfaces.base import Surface
+
+OptionValue = str | int | float | bool
+"""A scalar option value of a campaign file."""
+
+SOURCE_OPTION = "surface"
+"""The surface option that names the factory when a table is a label: ``[surfaces.lunar-true]``
+with ``surface = "lunar"`` and ``world_scale = "true"``."""
+
+
+def _registered_surfaces() -> set[str]:
+    from costal.surfaces import SURFACES
+
+    return set(SURFACES.names())
+
+
+@dataclass(frozen=True, kw_only=True)
+class SurfaceSpec:
+    """One surface of a campaign: a registry name (or ``module:callable``) and its options.
+
+    Args:
+        name: passed to `costal.surfaces.get_surface`.
+        options: keyword options of the surface factory, e.g. ``lamp=`` / ``dem=`` paths for
+            ``lunar`` (else ``$COSTAL_LUNAR_DIR``).
+    """
+
+    name: str
+    options: dict[str, OptionValue] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise InputError(f"a surface name must be a non-empty string, got {self.name!r}")
+        object.__setattr__(self, "options", dict(self.options))
+        source = self.options.get(SOURCE_OPTION)
+        if source is not None and (not isinstance(source, str) or not source.strip()):
+            raise InputError(f"surfaces.{self.name}.{SOURCE_OPTION} must name a surface (e.g. \"lunar\"), got {source!r}")
+        if source is not None and source != self.name and self.name in _registered_surfaces():
+            raise InputError(f"surfaces.{self.name} is built from {source!r} but is named like the registered surface "
+                             f"{self.name!r}, so its results would read as that surface's; give it a label of its own, "
+                             f"e.g. [surfaces.{source}-variant]")
+
+    @property
+    def source(self) -> str:
+        """The registry name (or ``module:callable``) the surface is built from: the ``surface``
+        option when given (one surface under several names, e.g. at several world scales), else
+        `name`."""
+        return str(self.options.get(SOURCE_OPTION, self.name))
+
+    @property
+    def factory_options(self) -> dict[str, OptionValue]:
+        """The options passed to `costal.surfaces.get_surface` (all but ``surface``)."""
+        return {k: v for k, v in self.options.items() if k != SOURCE_OPTION}
+
+    def build(self) -> Surface:
+        """The surface, named `name` when it is built from another name's factory."""
+        from costal.surfaces import get_surface
+
+        surface = get_surface(self.source, **self.factory_options)
+        if SOURCE_OPTION in self.options and surface.name != self.name:
+            surface = replace(surface, name=self.name)
+        return surface
+
+
+def with_world_scales(surfaces: Sequence[SurfaceSpec], entries: Sequence[str]) -> tuple[SurfaceSpec, ...]:
+    """`surfaces` with the ``--world-scale`` entries applied (later entries win)."""
+    names = [s.name for s in surfaces]
+    scales: dict[str | None, str] = {}
+    for entry in entries:
+        name, sep, value = entry.rpartition("=")
+        if sep and name not in names:
+            raise InputError(f"--world-scale {entry!r} names surface {name!r}, which this campaign does not run; "
+                             f"its surfaces: {', '.join(names)}")
+        if not value.strip():
+            raise InputError(f"--world-scale {entry!r} gives no scale; e.g. --world-scale 1000 or --world-scale lunar=true")
+        scales[name if sep else None] = value.strip()
+    out = []
+    for spec in surfaces:
+        chosen = scales.get(spec.name, scales.get(None))
+        out.append(spec if chosen is None else SurfaceSpec(name=spec.name, options={**spec.options, "world_scale": chosen}))
+    return tuple(out)
+
+
+__all__ = ["OptionValue", "SOURCE_OPTION", "SurfaceSpec", "with_world_scales"]
