@@ -82,16 +82,15 @@ def test_a_killed_dask_worker_loses_no_unit(tmp_path: Path, allowed_failures: in
     assert_same_results(reference, out)
 
 
-def _second_run_waits(marks: str) -> int:
+def _second_run_waits(marks: str, release: str) -> int:
     """A Dask task whose first run returns at once and whose recomputation blocks until the test
-    creates ``release`` (so the test sees the recomputation pending)."""
-    import time
+    sets the Dask `Event` `release` (so the test sees the recomputation pending)."""
+    from distributed import Event
 
     first = Path(marks) / "ran"
     if first.exists():
         (Path(marks) / "recomputing").touch()
-        while not (Path(marks) / "release").exists():
-            time.sleep(0.05)
+        Event(release).wait()
         return 2
     first.touch()
     return 1
@@ -108,13 +107,14 @@ def test_a_finished_result_lost_with_its_worker_is_computed_again(tmp_path: Path
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}), distributed.LocalCluster(
         processes=True, n_workers=2, threads_per_worker=1, dashboard_address=None
     ) as cluster, distributed.Client(cluster, set_as_default=False) as client:
-        future = client.submit(_second_run_waits, str(tmp_path), pure=False)
+        release = distributed.Event("release-the-recomputation", client=client)
+        future = client.submit(_second_run_waits, str(tmp_path), release.name, pure=False)
         wait_for(lambda: future.status == "finished", what="the task to finish")
         (holder,) = client.who_has(future)[future.key]
         os.kill(client.run(os.getpid, workers=[holder])[holder], signal.SIGKILL)
         wait_for(lambda: (tmp_path / "recomputing").exists(), what="the scheduler to compute the lost result again")
         assert future.status in ("lost", "pending")
-        (tmp_path / "release").touch()
+        release.set()
         assert _outcome(future) == 2
 
 
