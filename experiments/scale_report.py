@@ -32,6 +32,7 @@ from .stats import (MetricDef, compare, converged_flags, cost_kind, cost_traces,
                     policy_summary)
 
 
+Traces = dict[tuple[str, int], tuple[np.ndarray, np.ndarray]]  # `experiments.stats.cost_traces`
 MIN_DECIDING_PAIRS = 3  # below this a paired bootstrap CI is degenerate: no verdict
 
 
@@ -88,18 +89,19 @@ def scale_markdown(results: CampaignResults) -> str | None:
                              f"#{ranks[n][policy]}: {s.mean * metric.scale:.3g} [{s.low * metric.scale:.3g}, {s.high * metric.scale:.3g}] "
                              f"({s.used}/{s.ok})")
             lines.append(f"| {policy} | " + " | ".join(cells) + " |")
-        lines += _common_energy_ranking(results, names)
+        traces = {n: cost_traces(results, n) for n in names}
+        lines += _common_energy_ranking(results, names, traces)
         for compared in (metric, defs[-1]):  # energy to convergence; NRMSE at a common energy (every pair)
-            lines += _pair_table(results, names, compared, flags)
+            lines += _pair_table(results, names, compared, flags, traces)
         lines += battery_markdown(results, names)
     return "\n".join(lines) + "\n"
 
 
-def common_energy_nrmse(results: CampaignResults, surface: str) -> pd.DataFrame:
+def common_energy_nrmse(results: CampaignResults, surface: str, traces: Traces | None = None) -> pd.DataFrame:
     """Per trial in which every policy's run is stored, each policy's NRMSE at that trial's
     common energy: the smallest total energy (or distance) any policy of the trial spent.
-    One row per trial, one column per policy."""
-    traces = cost_traces(results, surface)
+    One row per trial, one column per policy. `traces`: `cost_traces(results, surface)`, if at hand."""
+    traces = cost_traces(results, surface) if traces is None else traces
     m = results.metrics
     ok = m[(m["surface"] == surface) & (m["status"] == "ok")]
     rows = {}
@@ -112,7 +114,7 @@ def common_energy_nrmse(results: CampaignResults, surface: str) -> pd.DataFrame:
     return pd.DataFrame.from_dict(rows, orient="index", columns=results.policies)
 
 
-def _common_energy_ranking(results: CampaignResults, names: list[str]) -> list[str]:
+def _common_energy_ranking(results: CampaignResults, names: list[str], traces: dict[str, Traces]) -> list[str]:
     """Every policy ranked per scale by mean NRMSE at each trial's common energy (all pairs count)."""
     cost = "energy" if cost_kind(results) == "energy" else "distance"
     lines = ["", f"### Ranking by NRMSE at each trial's common {cost} (mean over trials, 95% CI)", "",
@@ -122,7 +124,7 @@ def _common_energy_ranking(results: CampaignResults, names: list[str]) -> list[s
              "| policy | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     cells: dict[str, list[str]] = {p: [] for p in results.policies}
     for name in names:
-        table = common_energy_nrmse(results, name)
+        table = common_energy_nrmse(results, name, traces[name])
         stats_ = {p: mean_ci(table[p].to_numpy(dtype=float), key=f"scales/{name}/common-ranking/{p}") for p in results.policies}
         order = sorted((p for p in results.policies if np.isfinite(stats_[p][0])), key=lambda p: stats_[p][0])
         for policy in results.policies:
@@ -132,7 +134,8 @@ def _common_energy_ranking(results: CampaignResults, names: list[str]) -> list[s
     return lines + [f"| {p} | " + " | ".join(c) + " |" for p, c in cells.items()]
 
 
-def _pair_table(results: CampaignResults, names: list[str], metric: MetricDef, flags: pd.Series) -> list[str]:
+def _pair_table(results: CampaignResults, names: list[str], metric: MetricDef, flags: pd.Series,
+                traces: dict[str, Traces]) -> list[str]:
     """Every pair of policies: the paired ratio of mean `metric` at each scale, and flips."""
     lines = ["", f"### Pairs: ratio of mean {metric.label} (A / B), paired by trial, 95% CI", "",
              "`<`: A is lower at that scale (CI below 1), `>`: higher (CI above 1), `~`: not decided (or fewer "
@@ -141,11 +144,10 @@ def _pair_table(results: CampaignResults, names: list[str], metric: MetricDef, f
              "rough: read such verdicts as directions.", "",
              "| A | B | " + " | ".join(names) + " | flips |", "|---|---|" + "---|" * len(names) + "---|"]
     flips = 0
-    traces = {n: cost_traces(results, n) for n in names} if metric.key == "nrmse_common" else {}
     for a, b in combinations(results.policies, 2):
         cells, verdicts = [], set()
         for n in names:
-            pr = pairs(results, n, metric, a, b, flags=flags, traces=traces.get(n))
+            pr = pairs(results, n, metric, a, b, flags=flags, traces=traces[n])
             if pr.policy.size < 2:
                 cells.append(f"{pr.policy.size} pair(s)")
                 continue
