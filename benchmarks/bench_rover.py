@@ -18,13 +18,29 @@ ratio (CPU time per simulated second, reference over fast), the leg-by-leg energ
 (median, 95th percentile and worst relative difference of electrical energy) and the fraction
 of legs with the same outcome. `--profile` drives `--legs` legs per surface under `--physics`
 and prints MuJoCo's timers per physics step by stage (collision, constraint construction,
-constraint solve) beside the leg's whole CPU time per step.
+constraint solve) beside the leg's whole CPU time per step. `--compare` also drives every leg
+in a third world, the reference's `rounding_twin` (its contact time constant changed by 1e-10),
+and prints that world's agreement with the reference as the floor the fast preset's is judged
+against: the legs are chaotic, so no change of the solver can agree better than a rounding
+change does.
+
+`--bounds` measures what bounds the speed of the rover physics: the CPU time of `mj_step` per
+physics step, with the drive commands held for whole control periods from `--legs` spawns, for
+the reference and fast presets and for three lighter models built from the fast one (each a
+lower bound of what a cheaper contact could reach): the wheels touching, instead of the
+heightfield, four planes placed every control period on the exact heightfield triangle under
+each wheel (`rover_sim.world.surface_facets`; the cheapest contact MuJoCo offers, with the
+same solver work per contact); no ground contact at all (gravity off, so only the wheels'
+rolling-resistance friction rows remain); and no constraints at all. Beside them it prints the
+whole per-step CPU time of real legs (`drive_leg`: controller, recording and metering
+included) under both presets, and the per-step time a 2x speed-up of the reference would need.
 
     .venv/bin/python benchmarks/bench_rover.py            # full: 110 + 5 legs on each surface
     .venv/bin/python benchmarks/bench_rover.py --quick    # seconds: 12 + 1 legs on Townsend
     .venv/bin/python benchmarks/bench_rover.py --compare  # 3 x 115 legs, both presets
     .venv/bin/python benchmarks/bench_rover.py --compare --quick   # 6 legs on Townsend
     .venv/bin/python benchmarks/bench_rover.py --profile --legs 20  # MuJoCo's timers per stage
+    .venv/bin/python benchmarks/bench_rover.py --bounds --legs 10   # what bounds the step's cost
 """
 
 from __future__ import annotations
@@ -33,6 +49,7 @@ import argparse
 import json
 import math
 import os
+import sys
 import time
 from collections import Counter
 from pathlib import Path
@@ -40,14 +57,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from costal.errors import CostalError
 from costal.movers import MoveRequest
 from costal.movers.rover import RoverMover
 from costal.surfaces import LUNAR_DIR_ENV, get_surface
 from costal.surfaces.base import Surface
-from rover_sim.compare import Agreement, LegTask, compare_worlds
+from rover_sim.compare import Agreement, LegTask, compare_worlds, rounding_twin
 from rover_sim.drive import drive_leg
+from rover_sim.runs import DriveConfig
 from rover_sim.spawn import spawn
-from rover_sim.world import PHYSICS_PRESETS
+from rover_sim.vehicle import AXLE, WHEELS
+from rover_sim.world import PHYSICS_PRESETS, TERRAIN, RoverWorld, build_world, surface_facets
 
 REPO = Path(__file__).resolve().parents[1]
 LUNAR_DIR = REPO / ".." / "shared" / "data" / "lunar"
@@ -166,10 +186,150 @@ def leg_tasks(surface: Surface, legs: int, long_legs: int, seed: int) -> list[Le
 
 
 def compare(surface: Surface, legs: int, long_legs: int, seed: int) -> Agreement:
-    """The leg set of `surface` driven under the reference and the fast physics."""
+    """The leg set of `surface` driven under the reference, the fast and the floor physics."""
     reference = RoverMover(surface, physics="reference")
     fast = RoverMover(surface, physics="fast")
-    return compare_worlds(reference.world, fast.world, leg_tasks(surface, legs, long_legs, seed), fast.drive)
+    floor = RoverMover(surface, physics=rounding_twin(reference.physics))
+    tasks = leg_tasks(surface, legs, long_legs, seed)
+    return compare_worlds(reference.world, fast.world, tasks, fast.drive, floor=floor.world)
+
+
+def _ground_planes(spec: mujoco.MjSpec) -> None:
+    """Each wheel collides with its own mocap plane instead of the heightfield (same contact
+    parameters as the terrain's); `_place_planes` puts the planes on the terrain."""
+    terrain = spec.geom(TERRAIN)
+    for i, wheel in enumerate(WHEELS):
+        bit = 1 << (2 + i)  # bits 0 and 1 are the terrain's and the rover's
+        geom = spec.geom(f"wheel_{wheel}")
+        geom.contype, geom.conaffinity = bit, 0
+        # Parked far below the terrain until `_place_planes` moves them (`spawn` resets them here).
+        body = spec.worldbody.add_body(name=f"ground_{wheel}", mocap=True, pos=[0.0, 0.0, -1e4])
+        body.add_geom(name=f"ground_{wheel}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.0, 1.0, 1.0],
+                      friction=terrain.friction, solref=terrain.solref, solimp=terrain.solimp,
+                      priority=1, condim=3, contype=0, conaffinity=bit, group=5)
+
+
+def _no_ground(spec: mujoco.MjSpec) -> None:
+    """No ground contact and no gravity: the rover floats, its wheels turning."""
+    spec.option.gravity = [0.0, 0.0, 0.0]
+    terrain = spec.geom(TERRAIN)
+    terrain.contype = terrain.conaffinity = 0
+
+
+def _no_constraints(spec: mujoco.MjSpec) -> None:
+    """`_no_ground`, and neither rolling-resistance friction nor the axle's roll limit."""
+    _no_ground(spec)
+    for wheel in WHEELS:
+        spec.joint(f"wheel_{wheel}").frictionloss = 0.0
+    spec.joint(AXLE).limited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def _place_planes(world: RoverWorld, data: mujoco.MjData, mocap: list[int], geoms: list[int]) -> None:
+    """Put each wheel's plane on the heightfield triangle its sphere touches: the triangle under
+    the foot of the sphere on that triangle's plane (found by projecting twice)."""
+    centres = data.geom_xpos[geoms]
+    radius = world.params.wheel_radius_m
+    _, normals = surface_facets(world.model, centres[:, :2])
+    for _ in range(2):
+        feet = centres[:, :2] - radius * normals[:, :2]
+        heights, normals = surface_facets(world.model, feet)
+    data.mocap_pos[mocap] = np.column_stack([feet, heights])
+    quat = np.column_stack([1.0 + normals[:, 2], -normals[:, 1], normals[:, 0], np.zeros(len(normals))])
+    data.mocap_quat[mocap] = quat / np.linalg.norm(quat, axis=1, keepdims=True)  # rotates +z onto the normal
+
+
+def _leg_controls(world: RoverWorld, task: LegTask, drive: DriveConfig) -> np.ndarray:
+    """`(steps, nu)` drive commands of every physics step of `task` driven in `world`.
+
+    They are read by MuJoCo's control callback, which every physics step calls; `drive_leg`
+    sets them once per control period.
+    """
+    commands: list[np.ndarray] = []
+    data = world.new_data()
+    spawn(world, data, task.start_m, task.heading_rad, drive.spawn_settle_s)
+    mujoco.set_mjcb_control(lambda m, d: commands.append(d.ctrl.copy()))
+    try:
+        drive_leg(world, data, task.goal_m, drive.controller, drive.limits)
+    finally:
+        mujoco.set_mjcb_control(None)
+    return np.array(commands)
+
+
+def bounds(surface: Surface, legs: int, seed: int) -> dict:
+    """CPU us per physics step of the presets and of lighter models (see module docstring).
+
+    The `legs` legs are driven under ``fast``, their per-step drive commands recorded, and each
+    model replays those commands open loop (a control period at a time, as `drive_leg` steps),
+    so every model is timed in the same regime of driving, turning in place and braking. Under
+    ``fast`` the replay is the leg itself, bit for bit, so a leg's CPU time less the replay's is
+    what the drive loop costs outside `mj_step`.
+    """
+    fast_mover = RoverMover(surface, physics="fast")
+    reference_mover = RoverMover(surface, physics="reference")
+    drive = fast_mover.drive
+    base = fast_mover.world
+    make = lambda edit: build_world(base.terrain, base.params, base.physics, base.environment, edit)  # noqa: E731
+    worlds = {
+        "reference": reference_mover.world,
+        "fast": base,
+        "fast, wheels on facet planes": make(_ground_planes),
+        "fast, no ground contact": make(_no_ground),
+        "fast, no constraints": make(_no_constraints),
+    }
+    substeps = int(round(1.0 / (drive.controller.control_hz * base.timestep_s)))
+    row: dict = {}
+    recorded, leg_cpu, leg_steps = [], {"reference": 0.0, "fast": 0.0}, {"reference": 0, "fast": 0}
+    for task in leg_tasks(surface, legs, 0, seed):
+        recorded.append((task, _leg_controls(base, task, drive)))
+        for name, mover in (("reference", reference_mover), ("fast", fast_mover)):
+            cpu, steps = _timed_leg(mover.world, task, drive)
+            leg_cpu[name] += cpu
+            leg_steps[name] += steps
+    steps = sum(len(commands) for _, commands in recorded)
+    for name, world in worlds.items():
+        planes = name.endswith("planes")
+        mocap = [int(world.model.body(f"ground_{w}").mocapid[0]) for w in WHEELS] if planes else []
+        geoms = [int(world.model.geom(f"wheel_{w}").id) for w in WHEELS]
+        cpu = 0.0
+        for task, commands in recorded:
+            data = world.new_data()
+            _spawn(world, data, task, drive.spawn_settle_s, mocap, geoms, substeps)
+            for at in range(0, len(commands), substeps):
+                if planes:
+                    _place_planes(world, data, mocap, geoms)
+                data.ctrl[:] = commands[at]
+                start = time.process_time()
+                mujoco.mj_step(world.model, data, nstep=min(substeps, len(commands) - at))
+                cpu += time.process_time() - start
+        row[name] = 1e6 * cpu / steps
+    for name in ("reference", "fast"):
+        row[f"{name} legs, all costs"] = 1e6 * leg_cpu[name] / leg_steps[name]
+    row["2x of reference legs"] = row["reference legs, all costs"] / 2
+    row["fast legs, outside mj_step"] = row["fast legs, all costs"] - row["fast"]
+    row["steps"] = steps
+    return row
+
+
+def _timed_leg(world: RoverWorld, task: LegTask, drive: DriveConfig) -> tuple[float, int]:
+    """CPU seconds and physics steps of `task` driven in `world`."""
+    data = world.new_data()
+    spawn(world, data, task.start_m, task.heading_rad, drive.spawn_settle_s)
+    start = time.process_time()
+    leg = drive_leg(world, data, task.goal_m, drive.controller, drive.limits)
+    return time.process_time() - start, int(round(leg.duration_s / world.timestep_s))
+
+
+def _spawn(world: RoverWorld, data: mujoco.MjData, task: LegTask, settle_s: float, mocap: list[int],
+           geoms: list[int], substeps: int) -> None:
+    """`spawn`; in the facet-plane world the planes follow the wheels, every `substeps` physics
+    steps, while the rover settles with its wheels free."""
+    if not mocap:
+        spawn(world, data, task.start_m, task.heading_rad, settle_s)
+        return
+    spawn(world, data, task.start_m, task.heading_rad, settle_s=0.0)  # placed just above the ground
+    for _ in range(max(1, int(round(settle_s / (substeps * world.timestep_s))))):
+        _place_planes(world, data, mocap, geoms)
+        mujoco.mj_step(world.model, data, nstep=substeps)
 
 
 _STAGES = {
@@ -213,13 +373,20 @@ def _agreement_line(label: str, agreement: Agreement) -> str:
     row = agreement.summary()
     ref = Counter(o.reason for o in agreement.reference)
     new = Counter(o.reason for o in agreement.candidate)
-    return (
+    line = (
         f"{label:9s} {int(row['legs']):4d} legs | CPU per simulated s: reference "
         f"{row['reference_ms_per_sim_s']:.2f} ms, fast {row['candidate_ms_per_sim_s']:.2f} ms, "
         f"ratio x{row['speed_ratio']:.2f} | energy error: median {100 * row['energy_median']:.2f} %, "
         f"p95 {100 * row['energy_p95']:.2f} %, worst {100 * row['energy_worst']:.2f} % "
         f"| same outcome {100 * row['outcome_agreement']:.1f} % | reference {dict(ref)}, fast {dict(new)}"
     )
+    if agreement.floor is not None:
+        line += (
+            f"\n{'':9s} floor (reference vs its rounding twin): energy error median "
+            f"{100 * row['floor_energy_median']:.2f} %, p95 {100 * row['floor_energy_p95']:.2f} %, "
+            f"worst {100 * row['floor_energy_worst']:.2f} % | same outcome {100 * row['floor_outcome_agreement']:.1f} %"
+        )
+    return line
 
 
 def run_compare(names: list[str], legs: int, long_legs: int, seed: int) -> dict:
@@ -236,6 +403,7 @@ def run_compare(names: list[str], legs: int, long_legs: int, seed: int) -> dict:
     pooled = Agreement(
         reference=tuple(o for a in agreements for o in a.reference),
         candidate=tuple(o for a in agreements for o in a.candidate),
+        floor=tuple(o for a in agreements for o in a.floor or ()),
     )
     results["all"] = pooled.summary()
     print(_agreement_line("all", pooled))
@@ -254,12 +422,17 @@ def main() -> None:
     parser.add_argument("--physics", choices=sorted(PHYSICS_PRESETS), default="fast", help="solver preset of a trial")
     parser.add_argument("--compare", action="store_true", help="reference vs fast physics on the same legs")
     parser.add_argument("--profile", action="store_true", help="MuJoCo's timers per step, by pipeline stage")
+    parser.add_argument("--bounds", action="store_true", help="per-step CPU of the presets and of lighter models")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args()
     os.environ.setdefault(LUNAR_DIR_ENV, str(LUNAR_DIR.resolve()))
     if args.quick:
         args.surfaces = args.surfaces or ["townsend"]
         args.legs, args.long = (6, 0) if args.compare else (12, 1)
+    if args.legs < 0 or args.long < 0:
+        parser.error("--legs and --long count legs: give whole numbers >= 0")
+    if args.legs + args.long == 0 or (args.legs == 0 and (args.bounds or args.profile)):
+        parser.error("nothing to drive: give --legs >= 1" + ("" if args.bounds or args.profile else " or --long >= 1"))
     names = args.surfaces or ["parabola", "townsend", "lunar"]
     if args.profile:
         profiled: dict[str, dict] = {}
@@ -270,6 +443,18 @@ def main() -> None:
                   f"step; of mj_step's time: {stages}")
         if args.json:
             args.json.write_text(json.dumps({"profile": profiled}, indent=2))
+        return
+    if args.bounds:
+        bounded: dict[str, dict] = {}
+        for name in names:
+            row = bounded[name] = bounds(get_surface(name), args.legs, args.seed)
+            print(f"{name}: CPU us per physics step over {args.legs} legs ({row['steps']} steps); "
+                  "models replay the fast legs' commands, mj_step timed alone")
+            for key, value in row.items():
+                if key != "steps":
+                    print(f"  {key:30s} {value:6.1f}")
+        if args.json:
+            args.json.write_text(json.dumps({"bounds": bounded}, indent=2))
         return
     if args.compare:
         results = {"compare": run_compare(names, args.legs, args.long, args.seed)}
@@ -304,4 +489,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except CostalError as error:  # an unknown surface, missing lunar rasters: a message, not a traceback
+        print(f"bench_rover.py: {error}", file=sys.stderr)
+        raise SystemExit(2) from None

@@ -31,6 +31,7 @@ _LAZY = {
     "physics_preset": ".world",
     "RoverWorld": ".world",
     "build_world": ".world",
+    "surface_facets": ".world",
     "ControllerConfig": ".controller",
     "PurePursuit": ".controller",
     "Route": ".route",
@@ -49,6 +50,7 @@ _LAZY = {
     "LegTask": ".compare",
     "Agreement": ".compare",
     "compare_worlds": ".compare",
+    "rounding_twin": ".compare",
 }
 
 __all__ = ["EARTH", "MOON", "Environment", "WorldScale", *_LAZY]

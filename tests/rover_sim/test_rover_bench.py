@@ -50,3 +50,88 @@ def test_benchmark_profile_smoke(tmp_path: Path) -> None:
     shares = [row[f"{stage}_share"] for stage in ("collision", "make constraints", "constraint solve")]
     assert all(0 < share < 1 for share in shares) and sum(shares) < 1
     assert "of mj_step's time: collision" in done.stdout
+
+
+def _bench_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_rover", BENCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_bounds_plane_model_touches_each_wheel_where_the_heightfield_does() -> None:
+    """`--bounds` times the wheels on planes laid on the heightfield triangle under each wheel:
+    for a rover at rest, each wheel's plane contact is as deep as its deepest heightfield contact."""
+    import mujoco
+    import numpy as np
+
+    from costal.movers.rover import RoverMover
+    from costal.surfaces import get_surface
+    from rover_sim.spawn import spawn
+    from rover_sim.vehicle import WHEELS
+    from rover_sim.world import build_world
+
+    bench = _bench_module()
+    surface = get_surface("townsend")
+    world = RoverMover(surface).world
+    planes = build_world(world.terrain, world.params, world.physics, world.environment, bench._ground_planes)
+    mocap = [int(planes.model.body(f"ground_{w}").mocapid[0]) for w in WHEELS]
+    geoms = [int(planes.model.geom(f"wheel_{w}").id) for w in WHEELS]
+    rng = np.random.default_rng(1)
+    for _ in range(4):
+        data = world.new_data()
+        spawn(world, data, world.terrain.centre_m + rng.uniform(-5, 5, size=2), float(rng.uniform(-3, 3)))
+        other = planes.new_data()
+        other.qpos[:] = data.qpos
+        mujoco.mj_forward(planes.model, other)
+        bench._place_planes(planes, other, mocap, geoms)
+        mujoco.mj_forward(planes.model, other)
+        for geom in geoms:
+            deepest = min(c.dist for c in data.contact[: data.ncon] if geom in (c.geom1, c.geom2))
+            on_plane = [c.dist for c in other.contact[: other.ncon] if geom in (c.geom1, c.geom2)]
+            assert len(on_plane) == 1 and on_plane[0] == pytest.approx(deepest, abs=1e-6)
+            assert -2e-3 < deepest < 0  # resting: a fraction of a millimetre deep
+
+
+@pytest.mark.benchmark
+def test_benchmark_bounds_smoke(tmp_path: Path) -> None:
+    out = tmp_path / "bounds.json"
+    cmd = [sys.executable, str(BENCH), "--bounds", "--surfaces", "townsend", "--legs", "1", "--json", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    row = json.loads(out.read_text())["bounds"]["townsend"]
+    models = ["reference", "fast", "fast, wheels on facet planes", "fast, no ground contact", "fast, no constraints"]
+    assert all(row[name] > 0 for name in models) and row["steps"] > 100
+    assert row["2x of reference legs"] == pytest.approx(row["reference legs, all costs"] / 2)
+    assert "wheels on facet planes" in done.stdout
+
+
+def test_the_bounds_replay_of_recorded_commands_is_the_leg_itself() -> None:
+    """`--bounds` times models by replaying a fast leg's per-step commands: under ``fast`` the
+    replay ends where the leg did, bit for bit, after as many steps."""
+    import mujoco
+    import numpy as np
+
+    from costal.movers.rover import RoverMover
+    from costal.surfaces import get_surface
+    from rover_sim.drive import drive_leg
+    from rover_sim.spawn import spawn
+
+    bench = _bench_module()
+    surface = get_surface("townsend")
+    mover = RoverMover(surface)
+    world, drive = mover.world, mover.drive
+    task = bench.leg_tasks(surface, 1, 0, 0)[0]
+    commands = bench._leg_controls(world, task, drive)
+    data = world.new_data()
+    spawn(world, data, task.start_m, task.heading_rad, drive.spawn_settle_s)
+    leg = drive_leg(world, data, task.goal_m, drive.controller, drive.limits)
+    assert len(commands) == round(leg.duration_s / world.timestep_s) > 100
+    replay = world.new_data()
+    bench._spawn(world, replay, task, drive.spawn_settle_s, [], [], 10)
+    for at in range(0, len(commands), 10):
+        replay.ctrl[:] = commands[at]
+        mujoco.mj_step(world.model, replay, nstep=min(10, len(commands) - at))
+    np.testing.assert_array_equal(replay.qpos, data.qpos)
