@@ -83,3 +83,23 @@ def test_surface_facets_are_the_triangles_mujoco_collides_with(make_world, label
     # A point 10 um from a triangle edge may step across it: nearly all agree to 1e-6.
     agree = (np.abs(slope_x + normals[:, 0] / normals[:, 2]) < 1e-6) & (np.abs(slope_y + normals[:, 1] / normals[:, 2]) < 1e-6)
     assert agree.mean() >= 0.97, agree.mean()
+
+
+def test_build_world_edit_sees_the_finished_spec_and_a_visual_marker_changes_no_number(make_world) -> None:
+    """`edit` gets the spec with terrain and rover in it; a non-colliding marker added there
+    compiles into the world and leaves a leg's energy as it was."""
+    plain = make_world(flat)
+    seen: list[str] = []
+
+    def add_marker(spec: mujoco.MjSpec) -> None:
+        seen.extend(g.name for g in spec.geoms if g.name in (TERRAIN, "wheel_front_left"))
+        body = spec.worldbody.add_body(name="goal_marker", pos=[6.0, 0.0, 0.5])
+        body.add_geom(name="goal_marker", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1, 0, 0],
+                      contype=0, conaffinity=0, rgba=[1, 0, 0, 1])
+
+    marked = build_world(plain.terrain, plain.params, plain.physics, plain.environment, edit=add_marker)
+    assert sorted(seen) == [TERRAIN, "wheel_front_left"]
+    assert marked.model.geom("goal_marker").type == mujoco.mjtGeom.mjGEOM_SPHERE
+    task = [LegTask(start_m=np.array([-6.0, 0.0]), heading_rad=0.0, goal_m=np.array([6.0, 0.0]))]
+    row = compare_worlds(plain, marked, task).summary()
+    assert row["energy_worst"] == 0.0 and row["outcome_agreement"] == 1.0
