@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from costal.budget import format_energy
+
 from .report_budget import mean_ci
 from .results import CampaignResults
 
@@ -32,7 +34,8 @@ def battery_rows(results: CampaignResults, surface: str, capacity_J: float, *, p
 
     With `paper_samples` (the paper's budget on the surface, N / 4), ``avionics_W`` is the
     constant extra load at which the battery would pay for only that many samples:
-    ``((capacity - walk) / paper_samples - J per sample) / (s per sample)``.
+    ``((capacity - walk) / paper_samples - J per sample) / (s per sample)``; negative where the
+    battery pays for fewer than `paper_samples` samples even with no extra load.
     """
     r = results.records
     r = r[r["surface"] == surface]
@@ -71,15 +74,17 @@ def battery_rows(results: CampaignResults, surface: str, capacity_J: float, *, p
 def battery_markdown(results: CampaignResults, names: list[str], capacity_J: float | None = None) -> list[str]:
     """The battery table of every surface in `names`, as markdown lines (none without energy)."""
     capacity = float(capacity_J or results.config.get("energy_budget_J") or DEFAULT_BATTERY_J)
-    lines = ["", f"### What a {capacity / 3.6e6:.3g} kWh battery buys (projected from the measured legs)", "",
+    battery = format_energy(capacity)
+    lines = ["", f"### What a {battery} battery buys (projected from the measured legs)", "",
              "Per sample: mean over trials of each run's query-leg energy and drive time per sample (initial walk "
              "excluded; mean and 95% t interval). Samples: `(battery - walk energy) / (J per sample)`, the interval "
              "from that of J per sample: a projection of the measured rate, not a run (a surface has as many distinct "
              "sample sites as grid points). Avionics W for N/4 samples: the constant extra load (computer, radio, "
              "heaters) at which the battery would pay for only the paper's budget of N / 4 samples on the surface, "
-             "`((battery - walk) / (N/4) - J per sample) / (s per sample)`. NRMSE is the value at the end "
+             "`((battery - walk) / (N/4) - J per sample) / (s per sample)`; `none` where the battery pays for fewer "
+             "than N / 4 samples with no extra load at all. NRMSE is the value at the end "
              "of the runs' iteration budget, the map a battery that outlasts the budget makes at least.", "",
-             f"| surface | policy | runs | J per sample | s per sample | drive power W | walk kJ | samples in {capacity / 3.6e6:.3g} kWh | "
+             f"| surface | policy | runs | J per sample | s per sample | drive power W | walk kJ | samples in {battery} | "
              "avionics W for N/4 samples | budget samples | NRMSE at budget end |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = 0
     for name in names:
@@ -87,8 +92,9 @@ def battery_markdown(results: CampaignResults, names: list[str], capacity_J: flo
         for row in battery_rows(results, name, capacity, paper_samples=points // 4).itertuples(index=False):
             rows += 1
             high = "unbounded" if row.samples_hi == np.inf else f"{row.samples_hi:,.0f}"
+            avionics = f"none (< {points // 4} at 0 W)" if row.avionics_W < 0 else f"{row.avionics_W:.3g}"
             lines.append(f"| {name} ({points} points) | {row.policy} | {row.runs} | {row.J_per_sample:.4g} ± {row.J_per_sample_ci:.2g} | "
                          f"{row.s_per_sample:.4g} ± {row.s_per_sample_ci:.2g} | {row.drive_W:.3g} | {row.walk_J / 1e3:.3g} | "
-                         f"{row.samples:,.0f} [{row.samples_lo:,.0f}, {high}] | {row.avionics_W:.3g} | {row.budget_samples:.0f} | "
+                         f"{row.samples:,.0f} [{row.samples_lo:,.0f}, {high}] | {avionics} | {row.budget_samples:.0f} | "
                          f"{row.nrmse_end:.3g} |")
     return lines if rows else []

@@ -101,3 +101,27 @@ def test_the_battery_table_projects_the_measured_energy_per_sample() -> None:
     (with_paper,) = battery_rows(SimpleNamespace(records=records, metrics=metrics, policies=["p"]), "s", 10_000.0,
                                  paper_samples=7).itertuples(index=False)
     assert with_paper.avionics_W == pytest.approx((9_800.0 / 7 - 200.0) / 20.0)
+
+
+def test_a_battery_too_small_for_n_over_4_samples_says_so_not_a_negative_load() -> None:
+    from types import SimpleNamespace
+
+    from experiments.mission import battery_markdown
+
+    rows = [{"phase": "init", "new_sample": True, "leg_energy_J": 0.0, "leg_duration_s": 0.0},
+            {"phase": "init", "new_sample": True, "leg_energy_J": 100.0, "leg_duration_s": 5.0},
+            {"phase": "al", "new_sample": True, "leg_energy_J": 200.0, "leg_duration_s": 20.0}]
+    records = pd.DataFrame(rows).assign(surface="s", policy="p", trial=0)
+    metrics = pd.DataFrame({"surface": ["s"], "policy": ["p"], "trial": [0], "nrmse_final": [0.2]})
+    # A 600 J battery: (600 - 100) / 200 = 2.5 samples, short of N / 4 = 4 on a 16-point grid even at 0 W.
+    results = SimpleNamespace(records=records, metrics=metrics, policies=["p"], config={"energy_budget_J": 600.0},
+                              grid=lambda name: np.zeros((16, 2)))
+    page = "\n".join(battery_markdown(results, ["s"]))  # type: ignore[arg-type]
+    assert "### What a 600 J battery buys" in page and "samples in 600 J" in page
+    (row,) = [line for line in page.splitlines() if line.startswith("| s (16 points) |")]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[7] == "2 [nan, nan]" and cells[8] == "none (< 4 at 0 W)"
+    # A 2 kWh battery pays for N / 4 with room for a load: ((7.2e6 - 100) / 4 - 200) / 20 W.
+    results.config = {}
+    (row,) = [line for line in battery_markdown(results, ["s"]) if line.startswith("| s (16 points) |")]  # type: ignore[arg-type]
+    assert [c.strip() for c in row.strip("|").split("|")][8] == f"{((7.2e6 - 100.0) / 4 - 200.0) / 20.0:.3g}"
