@@ -120,7 +120,7 @@ def split_markdown(split: pd.DataFrame, results: CampaignResults) -> list[str]:
     lines = ["| surface | scale (m per unit) | policy | legs | mean leg planar m | J per leg | J per m | climbing | rolling | turning | rest |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in split.itertuples(index=False):
-        scale = results.surface_info(row.surface).get("world_scale", {})
+        scale = results.world_scale(row.surface)
         lines.append(f"| {row.surface} | {scale.get('horizontal_m', float('nan')):g} | {row.policy} | {row.legs} | "
                      f"{row.leg_planar_m:.1f} | {row.leg_energy_J:.0f} | {row.J_per_m:.1f} | {row.climb_share:.1%} | "
                      f"{row.roll_share:.1%} | {row.turn_share:.1%} | {row.rest_share:.1%} |")
@@ -128,14 +128,14 @@ def split_markdown(split: pd.DataFrame, results: CampaignResults) -> list[str]:
 
 
 def scale_groups(results: CampaignResults) -> dict[str, list[str]]:
-    """Campaign surfaces built from one source (``surface`` option, else the name) at two or
-    more world scales: source -> surface names, in campaign order."""
+    """Campaign surfaces built from one source (``surface`` option, else the name) driven at two
+    or more world scales (`CampaignResults.world_scale`): source -> surface names, in campaign order."""
     groups: dict[str, list[str]] = {}
     for spec in results.config["surfaces"]:
         groups.setdefault(str(spec.get("options", {}).get("surface", spec["name"])), []).append(spec["name"])
     out = {}
     for source, names in groups.items():
-        scales = {tuple(sorted(results.surface_info(n).get("world_scale", {}).items())) for n in names}
+        scales = {tuple(sorted(results.world_scale(n).items())) for n in names}
         if len(names) >= 2 and len(scales) >= 2:
             out[source] = names
     return out

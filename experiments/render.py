@@ -184,6 +184,7 @@ def load_view(root: Path, run: str | int | None) -> RunView:
     from costal.surfaces.recipe import rebuild_surface
 
     from .config import SurfaceSpec
+    from .results import mover_world_scale
 
     store = RunStore(root)
     header = store.read_header()
@@ -205,6 +206,11 @@ def load_view(root: Path, run: str | int | None) -> RunView:
         raise DataError(f"surface {key.surface!r} built here differs from the one {root} was run on (other data files "
                         "or package version); rendering needs the run's terrain")
     mover = config.get("mover", {})
+    driven = mover_world_scale(mover)
+    if driven is not None:  # the rover drove (and its world is rebuilt) at its own scale, not the surface's
+        from costal._dist.rover_sim.scale import WorldScale
+
+        surface = replace(surface, world_scale=WorldScale(**driven))
     traits = _traits(header)
     rows = store.read_records(key, state.sidecar).sort_values("step").reset_index(drop=True)
     return RunView(surface=surface, records=rows, legs=trajectory_legs(store.read_trajectories(key, state.sidecar)),

@@ -75,9 +75,26 @@ class CampaignResults:
     def surface_info(self, surface: str) -> dict[str, Any]:
         return self.header["surfaces"][surface]
 
+    def world_scale(self, surface: str) -> dict[str, float]:
+        """The scale the runs on `surface` drove at, ``{"horizontal_m", "vertical_m"}``: the
+        mover's own ``world_scale`` option where set (the rover's overrides every surface's), else
+        the surface's stored scale (empty for a store written before scales were recorded)."""
+        driven = mover_world_scale(self.config.get("mover", {}))
+        return driven if driven is not None else dict(self.surface_info(surface).get("world_scale", {}))
+
     def grid(self, surface: str) -> pd.DataFrame:
         """The stored grid of `surface` (x1, x2, truth, elevation)."""
         return RunStore(self.root).read_grid(surface)
+
+
+def mover_world_scale(mover: dict[str, Any]) -> dict[str, float] | None:
+    """The ``world_scale`` option of a stored ``[mover]`` configuration as ``{"horizontal_m",
+    "vertical_m"}``, or None where it sets none. The rover drives every surface at that scale,
+    whatever the surface's own ``world_scale`` (`costal.movers.rover`)."""
+    scale = (mover.get("options") or {}).get("world_scale")
+    if not isinstance(scale, dict) or not {"horizontal_m", "vertical_m"} <= set(scale):
+        return None
+    return {"horizontal_m": float(scale["horizontal_m"]), "vertical_m": float(scale["vertical_m"])}
 
 
 def campaign_runs(config: dict[str, Any]) -> list[RunKey]:

@@ -60,7 +60,7 @@ def scale_markdown(results: CampaignResults) -> str | None:
         lines += [f"## {source}", "", "| surface | world scale | environment |", "|---|---|---|"]
         for name in names:
             info = results.surface_info(name)
-            scale, env = info.get("world_scale", {}), info.get("environment") or {}
+            scale, env = results.world_scale(name), info.get("environment") or {}
             env_text = (f"{env.get('name')}: g {env.get('gravity_mps2')} m/s^2, C_rr {env.get('rolling_resistance')}"
                         if env else "Earth (not recorded)")
             lines.append(f"| {name} | {scale.get('horizontal_m')} m per unit, {scale.get('vertical_m')} m per elevation unit | {env_text} |")

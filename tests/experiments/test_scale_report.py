@@ -125,3 +125,30 @@ def test_a_battery_too_small_for_n_over_4_samples_says_so_not_a_negative_load() 
     results.config = {}
     (row,) = [line for line in battery_markdown(results, ["s"]) if line.startswith("| s (16 points) |")]  # type: ignore[arg-type]
     assert [c.strip() for c in row.strip("|").split("|")][8] == f"{((7.2e6 - 100.0) / 4 - 200.0) / 20.0:.3g}"
+
+
+def test_a_rover_world_scale_option_is_the_scale_reports_and_renders_use(tmp_path) -> None:
+    """The rover's own ``world_scale`` option overrides every surface's: two labels asking for 10
+    and 20 m per unit both drive at 30, so the pages name 30 and compare no scales, and a render
+    draws the field at the scale the world was built and driven at."""
+    from experiments.render import load_view
+
+    config = tiny(mover={"name": "rover", "world_scale": {"horizontal_m": 30.0, "vertical_m": 3.0}}, budget=1, trials=1,
+                  policies=["normalized"], walk={"steps": 1}, fit={"preset": "fast"},
+                  surfaces={"parabola-10m": {"surface": "parabola", "world_scale": 10},
+                            "parabola-20m": {"surface": "parabola", "world_scale": 20}})
+    run(config, tmp_path / "c")
+    results = load_results(tmp_path / "c")
+    assert results.surface_info("parabola-20m")["world_scale"] == {"horizontal_m": 20.0, "vertical_m": 2.0}  # asked for
+    assert results.world_scale("parabola-10m") == results.world_scale("parabola-20m") == {"horizontal_m": 30.0, "vertical_m": 3.0}
+    assert scale_groups(results) == {}
+    written = {p.name for p in write_report(tmp_path / "c")}
+    assert "scales.md" not in written
+    split = (tmp_path / "c" / "report" / "energy_split.md").read_text()
+    assert "| parabola-10m | 30 | normalized |" in split and "| parabola-20m | 30 | normalized |" in split
+    view = load_view(tmp_path / "c", "parabola-20m/normalized/trial000")
+    assert (view.surface.world_scale.horizontal_m, view.surface.world_scale.vertical_m) == (30.0, 3.0)
+    assert view.world.terrain.extent_m[1] >= 30.0  # Parabola's [-1, 1] at 30 m per unit (20 would end near 22 m)
+    start = view.legs[0][0, 1:3]  # the first leg starts at the run's start point, in world metres
+    first = view.records.iloc[0]
+    assert np.allclose(start, np.array([first["x1"], first["x2"]]) * 30.0, atol=0.3)
