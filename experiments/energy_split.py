@@ -40,6 +40,15 @@ from .results import CampaignResults, campaign_runs
 SPLIT_TERMS = ("climb_J", "roll_J", "turn_J", "rest_J")
 
 
+def driven_legs(records: pd.DataFrame) -> np.ndarray:
+    """`(rows,)` mask of the record rows that are legs with a measured energy: not a run's start
+    row, which every mover records with 0 J (a kinematic run's only finite energy)."""
+    driven = np.isfinite(records["leg_energy_J"].to_numpy(dtype=float))
+    if "leg_reason" in records.columns:
+        driven &= (records["leg_reason"] != "start").to_numpy()
+    return driven
+
+
 def environment_of(results: CampaignResults, surface: str) -> Environment:
     """The stored environment of `surface` (stores written before environments: Earth)."""
     stored = results.surface_info(surface).get("environment")
@@ -72,7 +81,7 @@ def run_split(legs: pd.DataFrame, records: pd.DataFrame, k: EnergyConstants) -> 
     climb = weight * climb_m / k.drivetrain_efficiency
     roll = k.rolling_resistance * weight * path / k.drivetrain_efficiency
     turn = k.turn_J_per_rad() / SKID_TURN_LOSS * turn_rad
-    legs_n = int(np.isfinite(records["leg_energy_J"].to_numpy(dtype=float)).sum())
+    legs_n = int(driven_legs(records).sum())
     return {"energy_J": energy, "path_m": path, "planar_m": planar, "legs": legs_n, "climb_m": climb_m, "turn_rad": turn_rad,
             "climb_J": climb, "roll_J": roll, "turn_J": turn, "rest_J": energy - climb - roll - turn}
 
@@ -93,7 +102,7 @@ def energy_split(results: CampaignResults) -> pd.DataFrame:
             continue
         r = results.records
         records = r[(r["surface"] == key.surface) & (r["policy"] == key.policy) & (r["trial"] == key.trial)]
-        if records.empty or not np.isfinite(records["leg_energy_J"].to_numpy(dtype=float)).any():
+        if records.empty or not driven_legs(records).any():
             continue
         split = run_split(store.read_trajectories(key, state.sidecar), records, constants[key.surface])
         rows.append({"surface": key.surface, "policy": key.policy, **split})

@@ -23,8 +23,8 @@ def test_run_split_is_the_closed_forms_of_the_stored_legs() -> None:
         "x_m": 0.0, "y_m": 0.0, "z_m": [0.0, 2.0, 1.0, 1.0, 1.0],
         "yaw_rad": [3.0, 4.0 - 2 * np.pi, 4.0 - 2 * np.pi, 0.0, 0.0],  # 1 rad across the +-pi seam
     })
-    records = pd.DataFrame({"leg_energy_J": [np.nan, 900.0, 300.0], "leg_path_m": [np.nan, 20.0, 30.0],
-                            "leg_planar_m": [np.nan, 19.0, 30.0]})
+    records = pd.DataFrame({"leg_energy_J": [0.0, 900.0, 300.0], "leg_path_m": [0.0, 20.0, 30.0],  # the start row as stored
+                            "leg_planar_m": [0.0, 19.0, 30.0], "leg_reason": ["start", "arrived", "arrived"]})
     split = run_split(legs, records, k)
     weight = k.mass_kg * 1.62
     assert split["climb_J"] == pytest.approx(weight * 2.0 / k.drivetrain_efficiency)
@@ -48,6 +48,10 @@ def test_a_campaign_at_two_scales_gets_an_energy_split_and_a_scales_page(tmp_pat
     shares = split[["climb_share", "roll_share", "turn_share", "rest_share"]].sum(axis=1)
     assert np.allclose(shares, 1.0)
     assert (split["roll_share"] > 0).all() and (split["climb_share"] >= 0).all()
+    # Every driven leg counts once; the start row of each run (0 J) is no leg.
+    r = results.records
+    driven = r[r["leg_reason"] != "start"].groupby(["surface", "policy"]).size()
+    assert [int(driven[s, p]) for s, p in zip(split["surface"], split["policy"])] == list(split["legs"])
     # Twice the scale: legs twice as long.
     by = split.set_index(["surface", "policy"])["leg_planar_m"]
     assert by["parabola-20m", "normalized"] == pytest.approx(2 * by["parabola", "normalized"], rel=0.3)
@@ -152,3 +156,4 @@ def test_a_rover_world_scale_option_is_the_scale_reports_and_renders_use(tmp_pat
     start = view.legs[0][0, 1:3]  # the first leg starts at the run's start point, in world metres
     first = view.records.iloc[0]
     assert np.allclose(start, np.array([first["x1"], first["x2"]]) * 30.0, atol=0.3)
+
