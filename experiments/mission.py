@@ -22,6 +22,7 @@ import pandas as pd
 
 from costal.budget import format_energy
 
+from .energy_split import driven_legs
 from .report_budget import mean_ci
 from .results import CampaignResults
 
@@ -46,7 +47,7 @@ def battery_rows(results: CampaignResults, surface: str, capacity_J: float, *, p
         runs = []
         for trial, run in r[r["policy"] == policy].groupby("trial", sort=True):
             energy = run["leg_energy_J"].to_numpy(dtype=float)
-            if not np.isfinite(energy).any():
+            if not driven_legs(run).any():  # the start row's 0 J is no measured leg (a kinematic run's only finite energy)
                 continue
             query = (run["phase"] != "init").to_numpy()
             samples = int(run.loc[query, "new_sample"].sum())

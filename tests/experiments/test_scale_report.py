@@ -157,3 +157,16 @@ def test_a_rover_world_scale_option_is_the_scale_reports_and_renders_use(tmp_pat
     first = view.records.iloc[0]
     assert np.allclose(start, np.array([first["x1"], first["x2"]]) * 30.0, atol=0.3)
 
+
+def test_a_store_without_measured_energy_gets_no_energy_split(tmp_path) -> None:
+    """The kinematic mover measures no energy; its runs' start rows hold 0 J, which is no measured leg."""
+    config = tiny(budget=2, trials=1, walk={"steps": 1}, fit={"preset": "fast"},
+                  surfaces={"parabola": {}, "parabola-20m": {"surface": "parabola", "world_scale": 20}})
+    run(config, tmp_path / "c")
+    results = load_results(tmp_path / "c")
+    assert results.mover == "kinematic" and (results.records["leg_reason"] == "start").any()
+    assert energy_split(results).empty
+    written = {p.name for p in write_report(tmp_path / "c")}
+    assert "energy_split.md" not in written and "energy_split.csv" not in written
+    page = (tmp_path / "c" / "report" / "scales.md").read_text()
+    assert "Energy split" not in page and "battery buys" not in page
