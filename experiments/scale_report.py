@@ -85,7 +85,7 @@ def scale_markdown(results: CampaignResults) -> str | None:
             cells = []
             for n in names:
                 s = summaries[n][policy]
-                cells.append("no converged run" if not np.isfinite(s.mean) else
+                cells.append(("no stored run" if s.ok == 0 else "no converged run") if not np.isfinite(s.mean) else
                              f"#{ranks[n][policy]}: {s.mean * metric.scale:.3g} [{s.low * metric.scale:.3g}, {s.high * metric.scale:.3g}] "
                              f"({s.used}/{s.ok})")
             lines.append(f"| {policy} | " + " | ".join(cells) + " |")

@@ -170,3 +170,19 @@ def test_a_store_without_measured_energy_gets_no_energy_split(tmp_path) -> None:
     assert "energy_split.md" not in written and "energy_split.csv" not in written
     page = (tmp_path / "c" / "report" / "scales.md").read_text()
     assert "Energy split" not in page and "battery buys" not in page
+
+
+def test_a_scale_with_no_stored_run_says_so(tmp_path) -> None:
+    """A stopped study (the last scale not run yet) reads as not stored, not as runs that did not converge."""
+    import shutil
+
+    config = tiny(budget=2, trials=1, walk={"steps": 1}, fit={"preset": "fast"},
+                  surfaces={"parabola": {}, "parabola-20m": {"surface": "parabola", "world_scale": 20}})
+    run(config, tmp_path / "c")
+    shutil.rmtree(tmp_path / "c" / "runs" / "parabola-20m")
+    write_report(tmp_path / "c")
+    page = (tmp_path / "c" / "report" / "scales.md").read_text()
+    ranking = page.split("### Ranking by distance to convergence")[1].split("###")[0]
+    rows = [line for line in ranking.splitlines() if line.startswith(("| normalized |", "| constrained:2 |"))]
+    assert len(rows) == 2 and all(line.rstrip().endswith("| no stored run |") for line in rows)
+    assert all("no stored run" not in line.split("|")[2] for line in rows)
