@@ -136,15 +136,24 @@ def split_markdown(split: pd.DataFrame, results: CampaignResults) -> list[str]:
     return lines
 
 
+PLACE_KEYS = ("surface", "world_scale", "environment")
+"""Surface options that say which surface a label is built from and where it is, not what data it holds."""
+
+
 def scale_groups(results: CampaignResults) -> dict[str, list[str]]:
-    """Campaign surfaces built from one source (``surface`` option, else the name) driven at two
-    or more world scales (`CampaignResults.world_scale`): source -> surface names, in campaign order."""
-    groups: dict[str, list[str]] = {}
+    """Campaign surfaces built from one source (``surface`` option, else the name) with the same
+    other options (data files, noise: the same map) driven at two or more world scales
+    (`CampaignResults.world_scale`): source -> surface names, in campaign order. Where one source
+    has groups with different options, each is named by its options, e.g. ``lunar (dem=b.tif)``."""
+    groups: dict[tuple[str, str], list[str]] = {}
     for spec in results.config["surfaces"]:
-        groups.setdefault(str(spec.get("options", {}).get("surface", spec["name"])), []).append(spec["name"])
+        options = spec.get("options", {})
+        data = ", ".join(f"{k}={v}" for k, v in sorted(options.items()) if k not in PLACE_KEYS)
+        groups.setdefault((str(options.get("surface", spec["name"])), data), []).append(spec["name"])
+    sources = [source for source, _ in groups]
     out = {}
-    for source, names in groups.items():
+    for (source, data), names in groups.items():
         scales = {tuple(sorted(results.world_scale(n).items())) for n in names}
         if len(names) >= 2 and len(scales) >= 2:
-            out[source] = names
+            out[source if sources.count(source) == 1 else f"{source} ({data or 'default options'})"] = names
     return out

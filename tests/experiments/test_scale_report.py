@@ -186,3 +186,23 @@ def test_a_scale_with_no_stored_run_says_so(tmp_path) -> None:
     rows = [line for line in ranking.splitlines() if line.startswith(("| normalized |", "| constrained:2 |"))]
     assert len(rows) == 2 and all(line.rstrip().endswith("| no stored run |") for line in rows)
     assert all("no stored run" not in line.split("|")[2] for line in rows)
+
+
+def test_scales_compare_only_labels_of_the_same_map() -> None:
+    """Labels of one source with other data options (another noise, another DEM) are other maps:
+    comparing them across scales would read a change of data as a change of scale."""
+    from types import SimpleNamespace
+
+    def spec(name: str, **options: object) -> dict[str, object]:
+        return {"name": name, "options": {"surface": "parabola", **options}}
+
+    scales = {"a": 10.0, "b": 20.0, "c": 10.0, "d": 20.0, "e": 40.0}
+    config = {"mover": {"name": "rover"},
+              "surfaces": [spec("a", world_scale=10), spec("b", world_scale=20, noise_variance=0.1),
+                           spec("c", world_scale=10, noise_variance=0.1), spec("d", world_scale=20),
+                           spec("e", world_scale=40, noise_variance=0.5)]}
+    results = SimpleNamespace(config=config, world_scale=lambda n: {"horizontal_m": scales[n], "vertical_m": 1.0})
+    assert scale_groups(results) == {"parabola (default options)": ["a", "d"],  # type: ignore[arg-type]
+                                     "parabola (noise_variance=0.1)": ["b", "c"]}
+    config["surfaces"] = config["surfaces"][:2]
+    assert scale_groups(results) == {}  # type: ignore[arg-type]
