@@ -101,6 +101,11 @@ class Traversal:
         return xyz.copy(), float(yaw[i]), float(min(t_s / span, 1.0)) if span > 0 else 1.0
 
 
+MAX_VIDEO_FRAMES = 1_000_000
+"""Most frames a video may have: the frame schedule is held in memory, and a day of video at 30
+frames/s (an absurd ``--duration``) would exhaust it before the first frame."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class VideoTiming:
     """How video time maps to traversal time (module docstring).
@@ -133,6 +138,14 @@ class VideoTiming:
             raise RenderInputError(f"VideoTiming.max_frames_per_leg must be an int >= 1, got {self.max_frames_per_leg!r}")
         if not (math.isfinite(self.hold_s) and self.hold_s >= 0):
             raise RenderInputError(f"VideoTiming.hold_s must be >= 0 seconds, got {self.hold_s!r}")
+        # The frames a schedule holds: the whole duration when it is given, else the final hold plus
+        # at most `max_frames_per_leg` per leg (bounded by the run, not by these options).
+        fixed_s = (self.duration_s or 0.0) + self.hold_s
+        if fixed_s * self.fps > MAX_VIDEO_FRAMES:
+            raise RenderInputError(
+                f"a {fixed_s:g} s video at {self.fps:g} frames/s is {fixed_s * self.fps:.3g} frames; costal renders "
+                f"at most {MAX_VIDEO_FRAMES:,} (about {MAX_VIDEO_FRAMES / 30 / 3600:.0f} h at 30 frames/s): give a "
+                "shorter --duration or a lower --fps")
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

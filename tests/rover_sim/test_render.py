@@ -146,6 +146,18 @@ def test_timing_and_settings_errors_say_what_to_pass() -> None:
         Traversal(legs=(np.zeros((3, 2)),), samples_xy_m=np.zeros((0, 2)), sample_legs=np.zeros(0))
 
 
+def test_a_video_too_long_to_schedule_is_refused_as_input() -> None:
+    """A day of video (or a billion frames per second) is one input error, not an out-of-memory fault."""
+    from rover_sim.render.timeline import MAX_VIDEO_FRAMES
+
+    with pytest.raises(RenderInputError, match="at most 1,000,000"):
+        VideoTiming(duration_s=1e9)
+    with pytest.raises(RenderInputError, match="lower --fps"):
+        VideoTiming(fps=1e9)
+    hour = VideoTiming(duration_s=3600.0)  # a long video is still fine: 108,000 frames, start and hold included
+    assert frames_per_leg(np.array([1.0, 2.0]), hour).sum() + 1 + 30 == 108_000 < MAX_VIDEO_FRAMES
+
+
 def test_simplify_keeps_corners_and_drops_collinear_points() -> None:
     line = np.column_stack([np.linspace(0, 10, 101), np.zeros(101), np.zeros(101)])
     corner = np.vstack([line, np.column_stack([np.full(50, 10.0), np.linspace(0.2, 10, 50), np.zeros(50)])])
