@@ -330,7 +330,8 @@ def indexed_files(folder: Path) -> list[Path]:
     return [folder / INDEX] + [folder / Path(n).name for n in names if isinstance(n, str)]
 
 
-def write_index(folder: Path, written: Iterable[Path]) -> None:
-    """Record in `folder`'s index that costal wrote `written` (merged with what it recorded before)."""
-    known = {p.name for p in indexed_files(folder) if p.name != INDEX}
+def write_index(folder: Path, written: Iterable[Path], *, replace: bool = False) -> None:
+    """Record in `folder`'s index that costal wrote `written` (merged with what it recorded before,
+    unless `replace`: then `written` is all the folder holds of costal's)."""
+    known = set() if replace else {p.name for p in indexed_files(folder) if p.name != INDEX}
     write_json(folder / INDEX, {"format": FORMAT, "files": sorted(known | {Path(p).name for p in written})})

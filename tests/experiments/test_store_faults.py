@@ -227,6 +227,22 @@ def test_report_out_a_folder_of_someone_elses_files_is_refused(reference: Path, 
     assert main(["report", str(reference), "--out", str(again)]) == 0  # costal's own report is rewritten
 
 
+def test_a_report_rewritten_from_another_store_leaves_none_of_the_first_reports_files(reference: Path, tmp_path: Path):
+    """One report folder, two stores: the second report replaces the first, it is not mixed into it."""
+    other = tmp_path / "other"
+    run(tiny(surfaces={"parabola": {}}, trials=1, budget=2), other)
+    folder = tmp_path / "shared-report"
+    first = {p.name for p in write_report(reference, out=folder)}
+    second = {p.name for p in write_report(other, out=folder)}
+    assert "table_townsend.md" in first and "table_parabola.md" in second and "table_townsend.md" not in second
+    assert {p.name for p in folder.iterdir()} == second | {".costal-files.json"}
+    assert sorted(json.loads((folder / ".costal-files.json").read_text())["files"]) == sorted(second)
+    (folder / "notes.md").write_text("mine")  # a file costal did not write is never touched
+    write_report(reference, out=folder)
+    assert (folder / "notes.md").read_text() == "mine" and (folder / "table_townsend.md").is_file()
+    assert not (folder / "table_parabola.md").exists()
+
+
 def test_report_on_a_read_only_campaign(reference: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                        capsys: pytest.CaptureFixture[str]):
     out = copy_store(reference, tmp_path / "c")
