@@ -142,7 +142,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.no_render and config.render is not None:
         config = replace(config, render=None)
     if args.dry_run:
-        return _dry_run(config, Path(args.out))
+        return _dry_run(config, Path(args.out), force=args.force)
     executor = make_executor(workers=args.workers, scheduler=args.scheduler)
     connect = getattr(executor, "connect", None)
     if connect is not None:
@@ -166,17 +166,25 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     return 0 if summary.complete and not summary.failed else 1
 
 
-def _dry_run(config: CampaignConfig, out: Path) -> int:
+def _dry_run(config: CampaignConfig, out: Path, *, force: bool = False) -> int:
     from .campaign import check_names
     from .preflight import prepare
+    from .store import differences
     from .units import plan_units
 
-    from costal.store import RunStore
+    from costal.store import HEADER, RunStore
 
     prepared = prepare(config, out)
-    RunStore(out).refuse_foreign_files()  # as the campaign itself would, first thing
+    store = RunStore(out)
+    store.refuse_foreign_files()  # as the campaign itself would, first thing
     units = plan_units(config)
     check_names(out, units, config)  # file names, lengths and a linked lock file, as the campaign checks them
+    if not force and (out / HEADER).exists():  # the campaign refuses a directory holding another one
+        existing = store.read_header()
+        if existing["fingerprint"] != prepared.fingerprint:
+            raise InputError(f"{out} holds a different {existing.get('kind', 'campaign')} "
+                             f"({differences(existing, config.resolved())}); use --force to discard it and start over, "
+                             "or choose another --out")
     print(f"campaign {config.name!r}: {len(config.surfaces)} surface(s) x {len(config.policies)} policies x "
           f"{config.trials} trial(s) = {config.run_count} runs in {len(units)} unit(s); fingerprint {prepared.fingerprint[:12]}")
     for name, info in prepared.surfaces.items():

@@ -40,10 +40,14 @@ class CampaignStore(RunStore):
             StoreBusy: another campaign is writing `root`.
         """
         store = cls.open(root, header=header, force=force, what="campaign",
-                         differences=lambda old: "; ".join(_differences(old.get("config", {}), header["config"]))
-                         or "surface data or fit options differ")
+                         differences=lambda old: differences(old, header["config"]))
         assert isinstance(store, CampaignStore)
         return store
+
+
+def differences(old_header: dict[str, Any], config: dict[str, Any]) -> str:
+    """How the store whose header is `old_header` differs from the resolved configuration `config`."""
+    return "; ".join(_differences(old_header.get("config", {}), config)) or "surface data or fit options differ"
 
 
 def _differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:

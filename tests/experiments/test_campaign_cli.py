@@ -32,6 +32,25 @@ def test_dry_run_refuses_an_out_holding_files_costal_did_not_write(tmp_path: Pat
     assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
 
 
+def test_dry_run_refuses_an_out_holding_a_different_campaign_as_the_campaign_does(tmp_path: Path,
+                                                                                 capsys: pytest.CaptureFixture[str]):
+    toml = tmp_path / "tiny.toml"
+    toml.write_text(TINY_TOML)
+    out = tmp_path / "c"
+    tiny = ["campaign", str(toml), "--out", str(out), "--workers", "0", "--no-progress", "--no-report"]
+    assert main([*tiny, "--budget", "2", "--trials", "1"]) == 0
+    stored = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
+    capsys.readouterr()
+    assert main([*tiny, "--budget", "3", "--trials", "1", "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds a different campaign (budget: 2 -> 3)" in err[0] and "--force" in err[0]
+    assert main([*tiny, "--budget", "3", "--trials", "1"]) == 2  # what the campaign itself says
+    assert "holds a different campaign (budget: 2 -> 3)" in capsys.readouterr().err
+    assert main([*tiny, "--budget", "2", "--trials", "1", "--dry-run"]) == 0  # the same campaign: resumes
+    assert main([*tiny, "--budget", "3", "--trials", "1", "--dry-run", "--force"]) == 0  # would start over
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()) == stored  # nothing touched
+
+
 def test_overrides_on_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
     argv = ["campaign", "--preset", "quick", "--mover", "kinematic", "--trials", "1", "--surfaces", "parabola",
             "--policies", "conventional,normalized", "--out", str(tmp_path / "q"), "--dry-run"]
