@@ -46,8 +46,9 @@ def route_cost(order: Sequence[int], pair_cost: np.ndarray) -> float:
     """
     if len(order) == 0:
         return 0.0
-    rows = np.concatenate([[0], np.asarray(order[:-1]) + 1])
-    return float(np.sum(pair_cost[rows, np.asarray(order)]))
+    cols = np.asarray(order, dtype=np.intp)  # dtype: a one-point tour's empty `order[:-1]` would be float
+    rows = np.concatenate([[0], cols[:-1] + 1])
+    return float(np.sum(pair_cost[rows, cols]))
 
 
 def nearest_neighbour(pair_cost: np.ndarray) -> list[int]:

@@ -152,6 +152,16 @@ def test_two_opt_finds_the_optimal_tour_where_nearest_neighbour_does_not() -> No
     assert route_cost(best, pair) == pytest.approx(optimum) == pytest.approx(12.0645, abs=1e-4)
 
 
+def test_a_one_point_tour_is_that_point() -> None:
+    """`tour:1`, or a tour with one candidate left: the route is the one leg from the start."""
+    pair = np.array([[2.5], [0.0]])
+    assert order_tour(pair) == [0] and route_cost([0], pair) == 2.5
+    surface = get_surface("parabola")
+    (result,) = run_lockstep(surface, [RunSpec(policy="tour:1", trial=0)], seed=0, mover=make_mover("kinematic", surface),
+                             config=LoopConfig(budget=2, fit=PRESETS["fast"]))
+    assert result.error is None and len(result.records) == 1 + 10 + 2
+
+
 def test_tour_on_random_asymmetric_costs_is_never_worse_than_nearest_neighbour() -> None:
     rng = np.random.default_rng(7)
     hits = 0
