@@ -185,6 +185,8 @@ def _dry_run(config: CampaignConfig, out: Path, *, force: bool = False) -> int:
             raise InputError(f"{out} holds a different {existing.get('kind', 'campaign')} "
                              f"({differences(existing, config.resolved())}); use --force to discard it and start over, "
                              "or choose another --out")
+    for line in prepared.warnings:  # as the campaign warns before its first run
+        print(f"costal: warning: {line}", file=sys.stderr)
     print(f"campaign {config.name!r}: {len(config.surfaces)} surface(s) x {len(config.policies)} policies x "
           f"{config.trials} trial(s) = {config.run_count} runs in {len(units)} unit(s); fingerprint {prepared.fingerprint[:12]}")
     for name, info in prepared.surfaces.items():

@@ -58,7 +58,7 @@ def prepare(config: CampaignConfig, out: Path) -> Prepared:
     """
     from costal.budget import measures_energy
     from costal.movers import make_mover
-    from costal.movers.checks import scale_warnings
+    from costal.movers.checks import scale_override, scale_warnings
     from costal.surfaces.recipe import surface_recipe
 
     problems: list[str] = []
@@ -78,10 +78,13 @@ def prepare(config: CampaignConfig, out: Path) -> Prepared:
             problems.append(f"surface {spec.name!r} with options {spec.options} cannot be built: {_one_line(exc)}")
     traits: MoverTraits | None = None
     warnings: list[str] = []
+    options = {spec.name: spec.options for spec in config.surfaces}
     for name, surface in surfaces.items():
         try:
             mover = make_mover(config.mover.name, surface, **config.mover.options)
             traits = traits or mover_traits(mover)
+            override = scale_override(surface, mover) if "world_scale" in options[name] else None
+            warnings += [override] if override else []
             warnings += scale_warnings(surface, mover)
             if config.energy_budget is not None and not measures_energy(mover):
                 problems.append(f"energy_budget needs a mover that measures leg energy: use the rover (mover = \"rover\" "

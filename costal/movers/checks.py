@@ -64,6 +64,16 @@ def nice_scale(minimum: float) -> float:
     raise AssertionError("unreachable: 10^(k+1) >= minimum")
 
 
+def scale_override(surface: Surface, mover: object) -> str | None:
+    """A line when `mover` drives `surface` at a world scale of its own (the rover's ``world_scale``
+    option), not the surface's: for a surface given a ``world_scale``, which is then not used."""
+    driven = world_scale_of(surface, mover)
+    if driven == surface.world_scale:
+        return None
+    return (f"surface {surface.name!r}: the mover's own world_scale option ({driven.describe()}) overrides the surface's "
+            f"world_scale ({surface.world_scale.describe()}); drop the mover option to drive at the surface's scale")
+
+
 def scale_warnings(surface: Surface, mover: object) -> list[str]:
     """One line per way `surface` at the mover's world scale does not suit `mover` (module docstring).
 
@@ -100,4 +110,4 @@ def scale_warnings(surface: Surface, mover: object) -> list[str]:
     return lines
 
 
-__all__ = ["STEEP_SHARE", "STEP_MARGIN", "nice_scale", "scale_warnings", "slopes_deg", "world_scale_of"]
+__all__ = ["STEEP_SHARE", "STEP_MARGIN", "nice_scale", "scale_override", "scale_warnings", "slopes_deg", "world_scale_of"]

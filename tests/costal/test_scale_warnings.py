@@ -104,3 +104,34 @@ def test_costal_run_and_campaign_preflight_print_the_warnings(tmp_path: Path, ca
     recipe = prepared.surfaces[spec]["recipe"]  # the campaign header records how to rebuild it, as a run does
     assert (recipe["origin"], recipe["module"], recipe["callable"]) == ("callable", "tests.costal.test_scale_warnings", "_gentle")
     assert Path(recipe["import_root"], "tests", "costal", "test_scale_warnings.py").is_file()
+
+
+def test_a_surface_world_scale_the_rover_option_overrides_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The rover's own ``world_scale`` option wins over the surface's: given both, the run, the
+    campaign and its dry run say the surface's scale is not the one driven."""
+    pytest.importorskip("mujoco")
+    from experiments.cli import main as experiments_main
+
+    from costal.movers.checks import scale_override
+
+    surface = get_surface("parabola", world_scale=20)
+    assert scale_override(surface, make_mover("rover", surface)) is None
+    assert scale_override(surface, make_mover("kinematic", surface)) is None
+    line = scale_override(surface, make_mover("rover", surface, world_scale={"horizontal_m": 50.0, "vertical_m": 5.0}))
+    assert line == ("surface 'parabola': the mover's own world_scale option (1 unit = 50 m horizontal, 1 elevation unit = 5 m) "
+                    "overrides the surface's world_scale (1 unit = 20 m horizontal, 1 elevation unit = 2 m); drop the mover "
+                    "option to drive at the surface's scale")
+    option = ["--mover-option", "world_scale.horizontal_m=50", "--mover-option", "world_scale.vertical_m=5"]
+    assert main(["run", "--surface", "parabola", "--world-scale", "20", "--mover", "rover", *option, "--policy", "normalized",
+                 "--budget", "1", "--fit", "fast", "--out", str(tmp_path / "run")]) == 0
+    assert f"costal: warning: {line}" in capsys.readouterr().err
+    assert main(["run", "--surface", "parabola", "--mover", "rover", *option, "--policy", "normalized",
+                 "--budget", "1", "--fit", "fast", "--out", str(tmp_path / "run")]) == 0
+    assert "overrides the surface's world_scale" not in capsys.readouterr().err  # the surface's default: nothing overridden
+    toml = tmp_path / "c.toml"
+    toml.write_text('trials = 1\npolicies = ["normalized"]\nmover = "rover"\n[surfaces.parabola-20m]\nsurface = "parabola"\n'
+                    'world_scale = 20\n[surfaces.parabola]\n')
+    assert experiments_main(["campaign", str(toml), "--out", str(tmp_path / "c"), "--dry-run", *option]) == 0
+    err = capsys.readouterr().err
+    assert "costal: warning: surface 'parabola-20m': the mover's own world_scale option" in err
+    assert "surface 'parabola':" not in err
