@@ -1,8 +1,8 @@
 """What a battery buys: each policy's measured energy and time per sample, projected to a mission.
 
 A run's iteration budget usually ends long before a real battery would, so the stored legs are
-read as rates: per run, the energy and the drive time of its query legs (the initial walk
-excluded) per sample taken, and the walk's own energy. Across trials, `battery_rows` gives the
+read as rates: per run, the energy and the time of its query legs (the initial walk excluded;
+the drive plus the sample dwell at each leg's end) per sample taken, and the walk's own energy. Across trials, `battery_rows` gives the
 mean and 95% t interval of each (`experiments.report_budget.mean_ci`), the mean electrical power
 while driving, and the samples a battery of `capacity_J` would pay for after the walk,
 ``(capacity - walk) / (J per sample)`` with the interval of the per-sample energy carried
@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from costal.budget import format_energy
+from costal._dist.rover_sim.params import RoverParams
 
 from .energy_split import driven_legs
 from .report_budget import mean_ci
@@ -28,6 +29,20 @@ from .results import CampaignResults
 
 DEFAULT_BATTERY_J = 2 * 3.6e6
 """The battery of the table when the campaign sets no ``energy_budget``: 2 kWh."""
+
+
+def sample_dwell(results: CampaignResults) -> tuple[float, float]:
+    """Seconds and joules of the dwell at the end of every leg (`RoverParams.sample_dwell_s` and
+    `dwell_energy_J` of the campaign's ``[mover.params]``; none for other movers)."""
+    mover = (getattr(results, "config", None) or {}).get("mover", {})
+    params = (mover.get("options") or {}).get("params") or {}
+    if mover.get("name") != "rover" or not isinstance(params, dict):
+        return 0.0, 0.0
+    try:
+        p = RoverParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in params.items()})
+    except (TypeError, ValueError):
+        return 0.0, 0.0
+    return float(p.sample_dwell_s), float(p.dwell_energy_J)
 
 
 def battery_rows(results: CampaignResults, surface: str, capacity_J: float, *, paper_samples: int | None = None) -> pd.DataFrame:
@@ -38,6 +53,7 @@ def battery_rows(results: CampaignResults, surface: str, capacity_J: float, *, p
     ``((capacity - walk) / paper_samples - J per sample) / (s per sample)``; negative where the
     battery pays for fewer than `paper_samples` samples even with no extra load.
     """
+    dwell_s, dwell_J = sample_dwell(results)
     r = results.records
     r = r[r["surface"] == surface]
     m = results.metrics
@@ -53,10 +69,12 @@ def battery_rows(results: CampaignResults, surface: str, capacity_J: float, *, p
             samples = int(run.loc[query, "new_sample"].sum())
             if samples == 0:
                 continue
-            duration = run["leg_duration_s"].to_numpy(dtype=float)
-            runs.append((np.nansum(energy[query]) / samples, np.nansum(duration[query]) / samples,
-                         np.nansum(energy[~query]), np.nansum(energy[query]) / max(np.nansum(duration[query]), 1e-12),
-                         samples, float(final.get((policy, trial), np.nan))))
+            # Every leg ends with the sample dwell: its time counts per sample (avionics draw then too),
+            # its energy is no driving power. `leg_duration_s` is the drive alone.
+            legs = int((query & np.isfinite(energy)).sum())
+            drive_s, spent = np.nansum(run["leg_duration_s"].to_numpy(dtype=float)[query]), np.nansum(energy[query])
+            runs.append((spent / samples, (drive_s + legs * dwell_s) / samples, np.nansum(energy[~query]),
+                         (spent - legs * dwell_J) / max(drive_s, 1e-12), samples, float(final.get((policy, trial), np.nan))))
         if not runs:
             continue
         v = np.asarray(runs, dtype=float)
@@ -78,7 +96,7 @@ def battery_markdown(results: CampaignResults, names: list[str], capacity_J: flo
     battery = format_energy(capacity)
     lines = ["", f"### What a {battery} battery buys (projected from the measured legs)", "",
              "Per sample: mean over trials of each run's query-leg energy and drive time per sample (initial walk "
-             "excluded; mean and 95% t interval). Samples: `(battery - walk energy) / (J per sample)`, the interval "
+             "excluded; mean and 95% t interval); the time is the drive plus the sample dwell, the drive power excludes the dwell's energy. Samples: `(battery - walk energy) / (J per sample)`, the interval "
              "from that of J per sample: a projection of the measured rate, not a run (a surface has as many distinct "
              "sample sites as grid points). Avionics W for N/4 samples: the constant extra load (computer, radio, "
              "heaters) at which the battery would pay for only the paper's budget of N / 4 samples on the surface, "

@@ -206,3 +206,26 @@ def test_scales_compare_only_labels_of_the_same_map() -> None:
                                      "parabola (noise_variance=0.1)": ["b", "c"]}
     config["surfaces"] = config["surfaces"][:2]
     assert scale_groups(results) == {}  # type: ignore[arg-type]
+
+
+def test_the_battery_table_counts_the_sample_dwell_as_time_not_driving_power() -> None:
+    """With a dwell (the README's lunar profile: 60 s at 20 + 15 W, 2,100 J per sample), every leg's
+    energy holds 2,100 J spent standing: not driving power, and the avionics draw during it too."""
+    from types import SimpleNamespace
+
+    from experiments.mission import battery_rows
+
+    rows = [{"phase": "init", "leg_reason": "start", "new_sample": True, "leg_energy_J": 0.0, "leg_duration_s": 0.0},
+            {"phase": "init", "leg_reason": "arrived", "new_sample": True, "leg_energy_J": 2_150.0, "leg_duration_s": 5.0},
+            {"phase": "al", "leg_reason": "arrived", "new_sample": True, "leg_energy_J": 2_200.0, "leg_duration_s": 10.0},
+            {"phase": "al", "leg_reason": "arrived", "new_sample": True, "leg_energy_J": 2_300.0, "leg_duration_s": 20.0}]
+    records = pd.DataFrame(rows).assign(surface="s", policy="p", trial=0)
+    metrics = pd.DataFrame({"surface": ["s"], "policy": ["p"], "trial": [0], "nrmse_final": [0.2]})
+    params = {"idle_power_W": 20.0, "sample_dwell_s": 60.0, "instrument_power_W": 15.0}
+    config = {"mover": {"name": "rover", "options": {"params": params}}}
+    results = SimpleNamespace(records=records, metrics=metrics, policies=["p"], config=config)
+    (row,) = battery_rows(results, "s", 1e6, paper_samples=100).itertuples(index=False)  # type: ignore[arg-type]
+    assert row.J_per_sample == pytest.approx(2_250.0)  # the battery pays for the dwell
+    assert row.s_per_sample == pytest.approx((30.0 + 2 * 60.0) / 2)  # drive plus dwell
+    assert row.drive_W == pytest.approx((4_500.0 - 2 * 2_100.0) / 30.0)  # 10 W while driving
+    assert row.avionics_W == pytest.approx(((1e6 - 2_150.0) / 100 - 2_250.0) / 75.0)
