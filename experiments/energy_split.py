@@ -11,7 +11,9 @@ included), with the constants the run drove with (its `[mover]` options' `RoverP
   the drivetrain plus the motors' copper losses at the turn rate: the terrain cost model's
   `EnergyConstants.turn_J_per_rad` without its measured skid factor `SKID_TURN_LOSS`) times the
   heading change the rover made (`sum |d yaw|` of the stored trajectories);
-- rest: measured electrical energy minus those three: start-and-stop (wheels spinning up and
+- avionics: what the rover's parameters draw besides locomotion, `idle_power_W` over the drive
+  time plus the sample dwell at each leg's end (`RoverParams.dwell_energy_J`; both 0 by default);
+- rest: measured electrical energy minus those four: start-and-stop (wheels spinning up and
   locking, braking work that is not regenerated), copper losses at cruise, slip and path
   corrections, and turning losses beyond the ideal scrub. It can be slightly negative on long
   legs over relief (measured: -1.9 % for `conventional` on the lunar window at true scale):
@@ -37,7 +39,7 @@ from costal._dist.rover_sim.params import RoverParams
 from costal._dist.rover_sim.terrain import TerrainConfig
 from .results import CampaignResults, campaign_runs
 
-SPLIT_TERMS = ("climb_J", "roll_J", "turn_J", "rest_J")
+SPLIT_TERMS = ("climb_J", "roll_J", "turn_J", "avionics_J", "rest_J")
 
 
 def driven_legs(records: pd.DataFrame) -> np.ndarray:
@@ -66,8 +68,15 @@ def constants_of(results: CampaignResults, surface: str) -> EnergyConstants:
                                       TerrainConfig(**options.get("terrain", {})), environment_of(results, surface))
 
 
-def run_split(legs: pd.DataFrame, records: pd.DataFrame, k: EnergyConstants) -> dict[str, float]:
-    """Energy split of one run from its trajectory table and records (module docstring), joules."""
+def dwell_J_of(results: CampaignResults) -> float:
+    """Battery energy of the sample dwell at the end of every leg (the campaign's ``[mover.params]``)."""
+    options: dict[str, Any] = dict(results.config.get("mover", {}).get("options", {}))
+    return float(RoverParams(**options.get("params", {})).dwell_energy_J)
+
+
+def run_split(legs: pd.DataFrame, records: pd.DataFrame, k: EnergyConstants, dwell_J: float = 0.0) -> dict[str, float]:
+    """Energy split of one run from its trajectory table and records (module docstring), joules;
+    `dwell_J`: the dwell energy of every leg."""
     energy = float(np.nansum(records["leg_energy_J"].to_numpy(dtype=float)))
     path = float(np.nansum(records["leg_path_m"].to_numpy(dtype=float)))
     planar = float(np.nansum(records["leg_planar_m"].to_numpy(dtype=float)))
@@ -81,9 +90,13 @@ def run_split(legs: pd.DataFrame, records: pd.DataFrame, k: EnergyConstants) -> 
     climb = weight * climb_m / k.drivetrain_efficiency
     roll = k.rolling_resistance * weight * path / k.drivetrain_efficiency
     turn = k.turn_J_per_rad() / SKID_TURN_LOSS * turn_rad
-    legs_n = int(driven_legs(records).sum())
+    driven = driven_legs(records)
+    legs_n = int(driven.sum())
+    drive_s = float(np.nansum(records["leg_duration_s"].to_numpy(dtype=float)[driven])) if "leg_duration_s" in records else 0.0
+    avionics = k.idle_power_W * drive_s + dwell_J * legs_n
     return {"energy_J": energy, "path_m": path, "planar_m": planar, "legs": legs_n, "climb_m": climb_m, "turn_rad": turn_rad,
-            "climb_J": climb, "roll_J": roll, "turn_J": turn, "rest_J": energy - climb - roll - turn}
+            "climb_J": climb, "roll_J": roll, "turn_J": turn, "avionics_J": avionics,
+            "rest_J": energy - climb - roll - turn - avionics}
 
 
 def energy_split(results: CampaignResults) -> pd.DataFrame:
@@ -96,6 +109,7 @@ def energy_split(results: CampaignResults) -> pd.DataFrame:
     store = RunStore(results.root)
     rows = []
     constants = {s: constants_of(results, s) for s in results.surfaces}
+    dwell = dwell_J_of(results)
     for key in campaign_runs(results.config):
         state = store.check(key, fingerprint)
         if not state.finished or state.sidecar is None or state.status != "ok":
@@ -104,7 +118,7 @@ def energy_split(results: CampaignResults) -> pd.DataFrame:
         records = r[(r["surface"] == key.surface) & (r["policy"] == key.policy) & (r["trial"] == key.trial)]
         if records.empty or not driven_legs(records).any():
             continue
-        split = run_split(store.read_trajectories(key, state.sidecar), records, constants[key.surface])
+        split = run_split(store.read_trajectories(key, state.sidecar), records, constants[key.surface], dwell)
         rows.append({"surface": key.surface, "policy": key.policy, **split})
     if not rows:
         return pd.DataFrame(columns=columns)
@@ -126,13 +140,13 @@ def energy_split(results: CampaignResults) -> pd.DataFrame:
 
 def split_markdown(split: pd.DataFrame, results: CampaignResults) -> list[str]:
     """The energy split as a markdown table (one row per surface and policy, plus per surface)."""
-    lines = ["| surface | scale (m per unit) | policy | legs | mean leg planar m | J per leg | J per m | climbing | rolling | turning | rest |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| surface | scale (m per unit) | policy | legs | mean leg planar m | J per leg | J per m | climbing | rolling | turning | avionics | rest |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in split.itertuples(index=False):
         scale = results.world_scale(row.surface)
         lines.append(f"| {row.surface} | {scale.get('horizontal_m', float('nan')):g} | {row.policy} | {row.legs} | "
                      f"{row.leg_planar_m:.1f} | {row.leg_energy_J:.0f} | {row.J_per_m:.1f} | {row.climb_share:.1%} | "
-                     f"{row.roll_share:.1%} | {row.turn_share:.1%} | {row.rest_share:.1%} |")
+                     f"{row.roll_share:.1%} | {row.turn_share:.1%} | {row.avionics_share:.1%} | {row.rest_share:.1%} |")
     return lines
 
 

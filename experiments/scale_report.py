@@ -68,7 +68,8 @@ def scale_markdown(results: CampaignResults) -> str | None:
         if not rows.empty:
             lines += ["", "### Energy split of the measured leg energy", "",
                       "Climbing `m g sum(dz+) / eta`, rolling `C_rr m g L / eta`, turning: the ideal skid-steer scrub and "
-                      "copper energy per radian times the heading change driven, rest: the remainder (start and stop, "
+                      "copper energy per radian times the heading change driven, avionics: the idle load over the drive time "
+                      "and the sample dwells (`[mover.params]`; 0 by default), rest: the remainder (start and stop, "
                       "copper losses at cruise, slip, turning beyond the ideal); shares of the summed energy of every "
                       "leg (initial walk included). The rest can be slightly negative on long legs over relief: going "
                       "downhill, gravity pays part of the rolling work, which the climbing term (no credit for "

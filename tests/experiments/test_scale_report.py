@@ -229,3 +229,20 @@ def test_the_battery_table_counts_the_sample_dwell_as_time_not_driving_power() -
     assert row.s_per_sample == pytest.approx((30.0 + 2 * 60.0) / 2)  # drive plus dwell
     assert row.drive_W == pytest.approx((4_500.0 - 2 * 2_100.0) / 30.0)  # 10 W while driving
     assert row.avionics_W == pytest.approx(((1e6 - 2_150.0) / 100 - 2_250.0) / 75.0)
+
+
+def test_the_energy_split_names_the_avionics_and_dwell_draw_apart_from_the_rest() -> None:
+    """The README's lunar profile (idle 20 W, a 60 s dwell at 20 + 15 W): those joules are the
+    avionics term, not the start-and-stop remainder."""
+    from rover_sim.params import RoverParams
+
+    p = RoverParams(idle_power_W=20.0, sample_dwell_s=60.0, instrument_power_W=15.0)
+    k = EnergyConstants.from_rover(p, environment=MOON)
+    legs = pd.DataFrame({"leg": [0, 0], "t_s": [0.0, 10.0], "x_m": 0.0, "y_m": 0.0, "z_m": 0.0, "yaw_rad": 0.0})
+    records = pd.DataFrame({"leg_energy_J": [0.0, 3_000.0], "leg_path_m": [0.0, 5.0], "leg_planar_m": [0.0, 5.0],
+                            "leg_duration_s": [0.0, 10.0], "leg_reason": ["start", "arrived"]})
+    split = run_split(legs, records, k, dwell_J=p.dwell_energy_J)
+    assert split["avionics_J"] == pytest.approx(20.0 * 10.0 + 2_100.0)
+    roll = 0.10 * k.mass_kg * 1.62 * 5.0 / k.drivetrain_efficiency
+    assert split["rest_J"] == pytest.approx(3_000.0 - roll - 2_300.0)
+    assert run_split(legs, records, EnergyConstants.from_rover(environment=MOON))["avionics_J"] == 0.0  # the defaults
