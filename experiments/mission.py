@@ -17,6 +17,8 @@ avionics idle load and the instrument's dwell where the rover's parameters set t
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -39,7 +41,8 @@ def sample_dwell(results: CampaignResults) -> tuple[float, float]:
     if mover.get("name") != "rover" or not isinstance(params, dict):
         return 0.0, 0.0
     try:
-        p = RoverParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in params.items()})
+        fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()}
+        p = RoverParams(**fields)
     except (TypeError, ValueError):
         return 0.0, 0.0
     return float(p.sample_dwell_s), float(p.dwell_energy_J)
