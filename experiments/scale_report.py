@@ -60,7 +60,7 @@ def scale_markdown(results: CampaignResults) -> str | None:
         lines += [f"## {source}", "", "| surface | world scale | environment |", "|---|---|---|"]
         for name in names:
             info = results.surface_info(name)
-            scale, env = info.get("world_scale", {}), info.get("environment") or {}
+            scale, env = results.world_scale(name), info.get("environment") or {}
             env_text = (f"{env.get('name')}: g {env.get('gravity_mps2')} m/s^2, C_rr {env.get('rolling_resistance')}"
                         if env else "Earth (not recorded)")
             lines.append(f"| {name} | {scale.get('horizontal_m')} m per unit, {scale.get('vertical_m')} m per elevation unit | {env_text} |")
@@ -68,7 +68,8 @@ def scale_markdown(results: CampaignResults) -> str | None:
         if not rows.empty:
             lines += ["", "### Energy split of the measured leg energy", "",
                       "Climbing `m g sum(dz+) / eta`, rolling `C_rr m g L / eta`, turning: the ideal skid-steer scrub and "
-                      "copper energy per radian times the heading change driven, rest: the remainder (start and stop, "
+                      "copper energy per radian times the heading change driven, avionics: the idle load over the drive time "
+                      "and the sample dwells (`[mover.params]`; 0 by default), rest: the remainder (start and stop, "
                       "copper losses at cruise, slip, turning beyond the ideal); shares of the summed energy of every "
                       "leg (initial walk included). The rest can be slightly negative on long legs over relief: going "
                       "downhill, gravity pays part of the rolling work, which the climbing term (no credit for "
@@ -85,7 +86,7 @@ def scale_markdown(results: CampaignResults) -> str | None:
             cells = []
             for n in names:
                 s = summaries[n][policy]
-                cells.append("no converged run" if not np.isfinite(s.mean) else
+                cells.append(("no stored run" if s.ok == 0 else "no converged run") if not np.isfinite(s.mean) else
                              f"#{ranks[n][policy]}: {s.mean * metric.scale:.3g} [{s.low * metric.scale:.3g}, {s.high * metric.scale:.3g}] "
                              f"({s.used}/{s.ok})")
             lines.append(f"| {policy} | " + " | ".join(cells) + " |")
