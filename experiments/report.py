@@ -25,7 +25,7 @@ from costal.store import REPORT, RunStore
 from costal.store.files import is_temporary, temporaries, write_bytes
 from costal.store.layout import INDEX
 from costal.store.lock import StoreLock
-from costal.store.store import indexed_files, write_index
+from costal.store.store import unchanged_indexed_files, write_index
 from .figures import path_policies, write_figures
 from .report_budget import write_budget_report
 from .report_stats import write_statistics
@@ -120,8 +120,10 @@ def _write(root: Path, folder: Path, paths_surface: str | None, paths_trial: int
     readme = folder / "README.md"
     write_bytes(readme, _index(results, written, paths_surface or results.surfaces[0], paths_trial).encode("utf-8"))
     current = {p.name for p in [*written, readme]}
-    for stale in indexed_files(folder):  # an earlier report's files this one does not write (another store's, ...)
-        if stale.name != INDEX and stale.name not in current and (stale.is_file() or stale.is_symlink()):
+    # An earlier report's files this one does not write (another store's, ...), where they are
+    # still what costal wrote; a file edited or replaced since is left alone.
+    for stale in unchanged_indexed_files(folder):
+        if stale.name not in current:
             try:
                 stale.unlink(missing_ok=True)
             except OSError as exc:

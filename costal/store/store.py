@@ -38,7 +38,7 @@ from costal.store.runs import (FORMAT, OLD_FORMATS, RunKey, RunState, check_run,
                                read_trajectories, slug, write_run)
 
 __all__ = ["GRIDS", "HEADER", "INDEX", "MANIFEST", "RENDER", "REPORT", "RUNS", "RunStore", "header_runs",
-           "indexed_files", "seal", "write_index"]
+           "indexed_files", "seal", "unchanged_indexed_files", "write_index"]
 
 
 def header_runs(config: dict[str, Any]) -> list[RunKey]:
@@ -255,8 +255,8 @@ class RunStore:
             owned.update(self.paths(key)[:2])
         for spec in (header or {}).get("config", {}).get("surfaces", []):
             owned.add(self.grid_path(spec["name"]))
-        for folder in (REPORT, RENDER):
-            owned.update(indexed_files(self.root / folder))
+        for folder in (REPORT, RENDER):  # the index, and the files still as costal wrote them
+            owned.update(indexed_files(self.root / folder)[:1] + unchanged_indexed_files(self.root / folder))
         owned.update(temporaries([self.root / n for n in (RUNS, GRIDS, REPORT, RENDER)]))
         return sorted(p for p in owned if p.is_file() and not p.is_symlink())  # costal writes no links
 
@@ -320,18 +320,56 @@ class RunStore:
 
 def indexed_files(folder: Path) -> list[Path]:
     """The files a report or render folder's index says costal wrote there (and the index)."""
-    try:
-        index = read_json(folder / INDEX)
-    except (FileNotFoundError, ValueError, StorageError):
-        return []
-    names = index.get("files") if isinstance(index, dict) else None
-    if not isinstance(names, list):
-        return []
-    return [folder / INDEX] + [folder / Path(n).name for n in names if isinstance(n, str)]
+    read = _read_index(folder)
+    return [] if read is None else [folder / INDEX] + [folder / name for name in read[0]]
+
+
+def unchanged_indexed_files(folder: Path) -> list[Path]:
+    """The indexed files that are still, byte for byte, what costal wrote: regular files whose
+    content has the sha256 the index recorded. Only these may be removed; a file edited or
+    replaced since (or indexed by an older costal, without a checksum) is left alone."""
+    names, digests = _read_index(folder) or ([], {})
+    unchanged = []
+    for name in names:
+        path = folder / name
+        if name in digests and path.is_file() and not path.is_symlink() and _file_sha256(path) == digests[name]:
+            unchanged.append(path)
+    return unchanged
 
 
 def write_index(folder: Path, written: Iterable[Path], *, replace: bool = False) -> None:
-    """Record in `folder`'s index that costal wrote `written` (merged with what it recorded before,
-    unless `replace`: then `written` is all the folder holds of costal's)."""
-    known = set() if replace else {p.name for p in indexed_files(folder) if p.name != INDEX}
-    write_json(folder / INDEX, {"format": FORMAT, "files": sorted(known | {Path(p).name for p in written})})
+    """Record in `folder`'s index that costal wrote `written`, with each file's sha256 (merged with
+    what it recorded before, unless `replace`: then `written` is all the folder holds of costal's)."""
+    names, digests = ([], {}) if replace else _read_index(folder) or ([], {})
+    digests = {name: digest for name, digest in digests.items() if name in names}
+    for path in written:
+        name = Path(path).name
+        names.append(name)
+        digest = _file_sha256(folder / name)
+        if digest is None:
+            digests.pop(name, None)
+        else:
+            digests[name] = digest
+    write_json(folder / INDEX, {"format": FORMAT, "files": sorted(set(names)), "sha256": dict(sorted(digests.items()))})
+
+
+def _read_index(folder: Path) -> tuple[list[str], dict[str, str]] | None:
+    """`(file names, their recorded sha256)` from `folder`'s index; None when it is missing or unreadable."""
+    try:
+        index = read_json(folder / INDEX)
+    except (FileNotFoundError, ValueError, StorageError):
+        return None
+    names = index.get("files") if isinstance(index, dict) else None
+    if not isinstance(names, list):
+        return None
+    clean = [Path(n).name for n in names if isinstance(n, str) and Path(n).name not in ("", ".", "..", INDEX)]
+    recorded = index.get("sha256")
+    digests = {k: v for k, v in recorded.items() if isinstance(k, str) and isinstance(v, str)} if isinstance(recorded, dict) else {}
+    return clean, digests
+
+
+def _file_sha256(path: Path) -> str | None:
+    try:
+        return sha256(path.read_bytes()) if path.is_file() and not path.is_symlink() else None
+    except OSError:
+        return None

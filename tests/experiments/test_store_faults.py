@@ -243,6 +243,28 @@ def test_a_report_rewritten_from_another_store_leaves_none_of_the_first_reports_
     assert not (folder / "table_parabola.md").exists()
 
 
+def test_a_rewritten_report_removes_only_files_still_as_costal_wrote_them(reference: Path, tmp_path: Path):
+    """A stale report file is removed only while its bytes are what the index's sha256 says costal
+    wrote: one the user edited since stays, and a hand-edited index cannot name a user's file
+    into deletion."""
+    other = tmp_path / "other"
+    run(tiny(surfaces={"parabola": {}}, trials=1, budget=2), other)
+    folder = tmp_path / "shared-report"
+    write_report(reference, out=folder)
+    (folder / "table_townsend.csv").write_text("my annotated copy")  # edited after costal wrote it
+    (folder / "precious.txt").write_text("mine")
+    index = json.loads((folder / ".costal-files.json").read_text())
+    assert set(index["sha256"]) == set(index["files"])  # every file costal wrote has its checksum
+    index["files"].append("precious.txt")  # a hostile edit: claim the user's file as costal's
+    index["sha256"]["precious.txt"] = "0" * 64
+    (folder / ".costal-files.json").write_text(json.dumps(index))
+    write_report(other, out=folder)
+    assert (folder / "table_townsend.csv").read_text() == "my annotated copy"
+    assert (folder / "precious.txt").read_text() == "mine"
+    assert not (folder / "table_townsend.md").exists()  # unchanged since costal wrote it: removed
+    assert "table_townsend.csv" not in json.loads((folder / ".costal-files.json").read_text())["files"]
+
+
 def test_report_on_a_read_only_campaign(reference: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                        capsys: pytest.CaptureFixture[str]):
     out = copy_store(reference, tmp_path / "c")
