@@ -23,7 +23,7 @@ import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
-from costal.errors import EXIT_ENVIRONMENT, EXIT_INPUT, CostalError, Terminated, exit_status
+from costal.errors import EXIT_ENVIRONMENT, EXIT_INPUT, EXIT_INTERNAL, CostalError, Terminated, exit_status
 
 EXIT_USAGE = EXIT_INPUT
 _TERMINATING = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
@@ -84,11 +84,13 @@ def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
         return EXIT_USAGE if isinstance(exc, ValueError) else exit_status(exc)
     except RuntimeError as exc:
         if "MUJOCO_GL" not in str(exc):
-            raise
+            return _internal_error(exc)
         # MuJoCo refuses to import with an unknown MUJOCO_GL, even for a run that never renders.
         _say(f"costal: error: {_one_line(exc)}; set MUJOCO_GL to egl (the default), osmesa or glfw, "
              "or unset it (`costal doctor` checks the GL backend)")
         return EXIT_ENVIRONMENT
+    except Exception as exc:
+        return _internal_error(exc)
     if code == 0 and getattr(args, "command", None) == "run":
         _print(f"wall time {time.perf_counter() - start:.1f} s")
     return int(code or 0)
@@ -116,6 +118,31 @@ def _sigterm_as_interrupt() -> Iterator[None]:
     finally:
         for signum, old in previous.items():
             signal.signal(signum, old)
+
+
+def _internal_error(exc: Exception) -> int:
+    """A bug in costal: one line naming it, the traceback saved to a file for the bug report.
+
+    With ``COSTAL_TRACEBACK=1`` in the environment the exception propagates instead (for
+    developers and debuggers).
+    """
+    import os
+    import tempfile
+    import traceback
+
+    if os.environ.get("COSTAL_TRACEBACK") == "1":
+        raise exc
+    text = "".join(traceback.format_exception(exc))
+    try:
+        handle, name = tempfile.mkstemp(prefix="costal-traceback-", suffix=".txt")
+        with os.fdopen(handle, "w", encoding="utf-8") as file:
+            file.write(text)
+        where = f"the traceback is in {name}"
+    except OSError as saving:
+        where = f"the traceback could not be saved ({saving.strerror or saving}); rerun with COSTAL_TRACEBACK=1 to see it"
+    _say(f"costal: internal error: {type(exc).__name__}: {_one_line(exc)}; this is a bug in costal, not in your "
+         f"input: {where}; please attach it to a bug report")
+    return EXIT_INTERNAL
 
 
 def _model_errors() -> tuple[type[BaseException], ...]:

@@ -24,6 +24,7 @@ EXIT_FAILED_RUNS = 1
 EXIT_INPUT = 2
 EXIT_ENVIRONMENT = 3
 EXIT_COMPUTATION = 4
+EXIT_INTERNAL = 70  # EX_SOFTWARE (sysexits.h): a bug in costal, not in the input or the machine
 EXIT_BUSY = 75  # EX_TEMPFAIL (sysexits.h): a temporary condition; retry later
 EXIT_SIGINT = 128 + signal.SIGINT
 EXIT_SIGTERM = 128 + signal.SIGTERM

@@ -164,6 +164,32 @@ def test_faults_in_any_handler_are_one_line_with_their_status(monkeypatch, capsy
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+def test_a_bug_in_a_handler_is_one_line_with_status_70_and_its_traceback_in_a_file(monkeypatch, capsys, tmp_path):
+    """An exception costal did not expect (a bug) prints no traceback: one line naming it and the
+    file that holds the traceback for a bug report; COSTAL_TRACEBACK=1 lets it propagate."""
+    import re
+    import tempfile
+
+    import costal.commands
+
+    def handler(args):
+        return [][1]  # an IndexError, as a planner bug once raised
+
+    monkeypatch.setattr(costal.commands, "cmd_policies", handler)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    assert main(["policies"]) == 70
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "costal: internal error: IndexError: list index out of range; this is a bug in costal" in err
+    saved = re.search(r"the traceback is in (\S+);", err)
+    assert saved is not None and saved.group(1).startswith(str(tmp_path))
+    text = open(saved.group(1), encoding="utf-8").read()
+    assert text.startswith("Traceback") and "return [][1]" in text and text.rstrip().endswith("list index out of range")
+    monkeypatch.setenv("COSTAL_TRACEBACK", "1")
+    with pytest.raises(IndexError):
+        main(["policies"])
+
+
 def test_sigterm_unwinds_like_ctrl_c_with_status_143(monkeypatch, capsys):
     import os
     import signal
