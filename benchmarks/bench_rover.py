@@ -24,16 +24,17 @@ and prints that world's agreement with the reference as the floor the fast prese
 against: the legs are chaotic, so no change of the solver can agree better than a rounding
 change does.
 
-`--bounds` measures what bounds the speed of the rover physics: the CPU time of `mj_step` per
-physics step, with the drive commands held for whole control periods from `--legs` spawns, for
-the reference and fast presets and for three lighter models built from the fast one (each a
-lower bound of what a cheaper contact could reach): the wheels touching, instead of the
-heightfield, four planes placed every control period on the exact heightfield triangle under
-each wheel (`rover_sim.world.surface_facets`; the cheapest contact MuJoCo offers, with the
-same solver work per contact); no ground contact at all (gravity off, so only the wheels'
-rolling-resistance friction rows remain); and no constraints at all. Beside them it prints the
-whole per-step CPU time of real legs (`drive_leg`: controller, recording and metering
-included) under both presets, and the per-step time a 2x speed-up of the reference would need.
+`--bounds` measures what bounds the speed of the rover physics. It drives `--legs` legs under
+the fast preset, records their drive commands of every physics step (MuJoCo's control
+callback), and replays them a control period at a time in each model, timing `mj_step` alone
+(CPU time per physics step; each leg is driven and replayed in every model in turn): the
+reference and fast presets, and three lighter models built from the fast one, each a lower
+bound of what a cheaper contact could reach: the wheels touching, instead of the heightfield,
+four planes placed every control period on the exact heightfield triangle under each wheel
+(`rover_sim.world.surface_facets`; the cheapest contact MuJoCo offers, with the same solver work
+per contact); no ground contact at all (gravity off, so only the wheels' rolling-resistance
+friction rows remain); and no constraints at all. Beside them it prints the whole per-step CPU
+time of the real legs (`drive_leg`: controller, recording and metering included) under both presets, and the per-step time a 2x speed-up of the reference would need.
 
     .venv/bin/python benchmarks/bench_rover.py            # full: 110 + 5 legs on each surface
     .venv/bin/python benchmarks/bench_rover.py --quick    # seconds: 12 + 1 legs on Townsend
@@ -278,20 +279,20 @@ def bounds(surface: Surface, legs: int, seed: int) -> dict:
     }
     substeps = int(round(1.0 / (drive.controller.control_hz * base.timestep_s)))
     row: dict = {}
-    recorded, leg_cpu, leg_steps = [], {"reference": 0.0, "fast": 0.0}, {"reference": 0, "fast": 0}
+    leg_cpu, leg_steps = {"reference": 0.0, "fast": 0.0}, {"reference": 0, "fast": 0}
+    cpu, steps = dict.fromkeys(worlds, 0.0), 0
+    # Each leg is driven and replayed in every model in turn, so drifts in load hit all alike.
     for task in leg_tasks(surface, legs, 0, seed):
-        recorded.append((task, _leg_controls(base, task, drive)))
+        commands = _leg_controls(base, task, drive)
+        steps += len(commands)
         for name, mover in (("reference", reference_mover), ("fast", fast_mover)):
-            cpu, steps = _timed_leg(mover.world, task, drive)
-            leg_cpu[name] += cpu
-            leg_steps[name] += steps
-    steps = sum(len(commands) for _, commands in recorded)
-    for name, world in worlds.items():
-        planes = name.endswith("planes")
-        mocap = [int(world.model.body(f"ground_{w}").mocapid[0]) for w in WHEELS] if planes else []
-        geoms = [int(world.model.geom(f"wheel_{w}").id) for w in WHEELS]
-        cpu = 0.0
-        for task, commands in recorded:
+            seconds, leg_steps_now = _timed_leg(mover.world, task, drive)
+            leg_cpu[name] += seconds
+            leg_steps[name] += leg_steps_now
+        for name, world in worlds.items():
+            planes = name.endswith("planes")
+            mocap = [int(world.model.body(f"ground_{w}").mocapid[0]) for w in WHEELS] if planes else []
+            geoms = [int(world.model.geom(f"wheel_{w}").id) for w in WHEELS]
             data = world.new_data()
             _spawn(world, data, task, drive.spawn_settle_s, mocap, geoms, substeps)
             for at in range(0, len(commands), substeps):
@@ -300,8 +301,8 @@ def bounds(surface: Surface, legs: int, seed: int) -> dict:
                 data.ctrl[:] = commands[at]
                 start = time.process_time()
                 mujoco.mj_step(world.model, data, nstep=min(substeps, len(commands) - at))
-                cpu += time.process_time() - start
-        row[name] = 1e6 * cpu / steps
+                cpu[name] += time.process_time() - start
+    row.update({name: 1e6 * seconds / steps for name, seconds in cpu.items()})
     for name in ("reference", "fast"):
         row[f"{name} legs, all costs"] = 1e6 * leg_cpu[name] / leg_steps[name]
     row["2x of reference legs"] = row["reference legs, all costs"] / 2
