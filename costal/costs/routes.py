@@ -22,6 +22,7 @@ from costal.errors import InputError
 from costal.movers.base import DriveConstants, Leg
 from costal.surfaces.base import Surface
 
+MAX_ROUTE_NODES = 250_000  # planning-graph nodes: 16 edges each, one Dijkstra search per decision
 _OFFSETS = [(di, dj) for di in range(-2, 3) for dj in range(-2, 3)
             if (di, dj) != (0, 0) and max(abs(di), abs(dj)) == 1 or {abs(di), abs(dj)} == {1, 2}]
 
@@ -36,6 +37,12 @@ class RoutePlanner:
         step = surface.dx / refine
         self.nx = int(round((x1_max - x1_min) / step)) + 1
         self.ny = int(round((x2_max - x2_min) / step)) + 1
+        if self.nx * self.ny > MAX_ROUTE_NODES:
+            fits = max(1, int(refine * (MAX_ROUTE_NODES / (self.nx * self.ny)) ** 0.5))
+            raise InputError(
+                f"route planning: refine={refine} makes a planning graph of {self.nx * self.ny:,} nodes on "
+                f"{surface.name}'s grid, more than the {MAX_ROUTE_NODES:,} it plans over; use refine <= {fits}"
+            )
         gx, gy = np.meshgrid(x1_min + step * np.arange(self.nx), x2_min + step * np.arange(self.ny))
         self.nodes = np.column_stack([gx.ravel(), gy.ravel()])
         self.surface = surface
@@ -51,10 +58,13 @@ class RoutePlanner:
             dst.append(r2[ok] * self.nx + c2[ok])
         src_all, dst_all = np.concatenate(src), np.concatenate(dst)
         weights = np.empty(src_all.size)
-        for start in np.unique(src_all):  # one vectorised estimate per source node
-            mask = src_all == start
-            profile = energy.profiles(self.nodes[start], self.nodes[dst_all[mask]], None)
-            weights[mask] = energy.estimate(profile)
+        # One vectorised estimate per source node, over its edges in the order they were listed:
+        # a stable sort groups them in O(E log E) (a mask per node was O(nodes x edges)).
+        order = np.argsort(src_all, kind="stable")
+        bounds = np.flatnonzero(np.diff(src_all[order])) + 1
+        for edges in np.split(order, bounds):
+            profile = energy.profiles(self.nodes[src_all[edges[0]]], self.nodes[dst_all[edges]], None)
+            weights[edges] = energy.estimate(profile)
         # Dijkstra needs strictly positive weights to keep zero-cost edges as edges.
         weights = np.maximum(weights, 1e-9)
         return csr_matrix((weights, (src_all, dst_all)), shape=(len(self.nodes),) * 2)

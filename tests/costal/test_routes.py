@@ -61,3 +61,33 @@ def test_loop_drives_planned_routes():
     al = result.records[result.records["phase"] == "al"]
     # a routed leg is never shorter than its straight planar distance
     assert np.all(al["leg_path_m"].to_numpy() >= al["leg_planar_m"].to_numpy() - 1e-9)
+
+
+def test_the_grouped_graph_build_gives_the_per_node_edge_weights_bit_for_bit():
+    """The planning graph groups edges by source with one sort; every weight equals a plain
+    per-node estimate over that node's edges (in the order they were listed), bit for bit."""
+    from costal.costs.routes import RoutePlanner
+
+    s = surface()
+    energy = TerrainEnergyCost(s)
+    planner = RoutePlanner(s, energy, refine=2)
+    graph = planner.graph.tocoo()
+    assert graph.nnz > 16 * len(planner.nodes) * 0.8  # most nodes have all 16 neighbours
+    for start in (0, 57, len(planner.nodes) // 2, len(planner.nodes) - 1):
+        edges = graph.row == start
+        ends = graph.col[edges]
+        expected = np.maximum(energy.estimate(energy.profiles(planner.nodes[start], planner.nodes[ends], None)), 1e-9)
+        np.testing.assert_array_equal(graph.data[edges], expected)
+
+
+def test_a_refinement_beyond_the_planning_graph_limit_is_refused_with_what_fits():
+    from costal.costs.routes import MAX_ROUTE_NODES
+    from costal.errors import InputError
+
+    s = surface()  # 21 x 21 grid points
+    with pytest.raises(InputError, match=r"refine=100 makes a planning graph of 4,004,001 nodes on ridge's grid, more than "
+                                         r"the 250,000 it plans over; use refine <= 24"):
+        RouteEnergyCost(s, refine=100)
+    with pytest.raises(InputError, match="use refine <= 24"):
+        RouteEnergyCost(s, refine=25)  # 501 x 501 nodes: just over
+    assert (20 * 24 + 1) ** 2 <= MAX_ROUTE_NODES < (20 * 25 + 1) ** 2  # 24 is the largest that fits
