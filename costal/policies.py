@@ -25,7 +25,7 @@ lowest candidate index, so choices are deterministic.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields, is_dataclass, replace
 from typing import Protocol, runtime_checkable
 
@@ -292,6 +292,25 @@ def resolve_policy(policy: str | QueryPolicy, compat: Compat | None = None) -> Q
     if isinstance(policy, str):
         return make_policy(policy, compat)
     return checked_policy(policy, type(policy).__name__)
+
+
+def same_policies(policies: Sequence[QueryPolicy]) -> list[list[str]]:
+    """Groups of two or more specs among `policies` that are one policy written differently
+    (``constrained:2`` and ``constrained:2.0``; ``energy-normalized`` and its default
+    ``energy-normalized@learned``): dataclass policies equal in every field but ``spec``.
+    Other policies compare by spec alone (their fields are not known to be all they are)."""
+    groups: dict[object, list[str]] = {}
+    for policy in policies:
+        key: object = ("spec", policy.spec)
+        if is_dataclass(policy) and not isinstance(policy, type) and "spec" in {f.name for f in fields(policy)}:
+            stripped = replace(policy, spec="")
+            try:
+                hash(stripped)
+                key = stripped
+            except TypeError:  # an unhashable field: compare by spec
+                pass
+        groups.setdefault(key, []).append(policy.spec)
+    return [specs for specs in groups.values() if len(set(specs)) > 1]
 
 
 def checked_policy(policy: object, label: str) -> QueryPolicy:

@@ -224,3 +224,26 @@ def test_rank_index_in_the_loop_visits_the_position_of_the_argmax_as_a_grid_inde
 def test_a_spec_with_spaces_says_how_to_write_it() -> None:
     with pytest.raises(InputError, match=r"policy spec 'constrained : 2' holds spaces; write it without them, e\.g\. 'constrained:2'"):
         make_policy("constrained : 2")
+
+
+def test_same_policies_finds_one_policy_written_two_ways_and_nothing_else():
+    from costal.policies import make_policy, same_policies
+
+    specs = ["constrained:2", "constrained:3", "constrained:2.0", "normalized", "normalized@euclidean",
+             "cost-weighted:1@learned", "energy-normalized", "cost-weighted:2@learned", "tour:3"]
+    groups = same_policies([make_policy(s) for s in specs])
+    assert sorted(map(sorted, groups)) == [["constrained:2", "constrained:2.0"],
+                                           ["cost-weighted:1@learned", "energy-normalized"],
+                                           ["normalized", "normalized@euclidean"]]
+    assert same_policies([make_policy("constrained:2")] * 3) == []  # the same spec repeated is not "two ways"
+
+
+def test_the_loop_refuses_one_policy_written_two_ways():
+    from costal.loop import RunSpec, run_lockstep
+    from costal.movers import make_mover
+    from costal.surfaces import get_surface
+
+    surface = get_surface("parabola")
+    with pytest.raises(InputError, match=r"policies \['constrained:2', 'constrained:02'\] are one policy"):
+        run_lockstep(surface, [RunSpec(policy="constrained:2", trial=0), RunSpec(policy="constrained:02", trial=0)],
+                     seed=0, mover=make_mover("kinematic", surface))

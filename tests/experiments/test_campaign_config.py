@@ -128,6 +128,19 @@ def test_surface_names_that_would_share_or_leave_the_runs_folder_are_refused():
     assert "surfaces ['..', 'unnamed'] would share the folder name 'unnamed'" in message
 
 
+def test_one_policy_written_two_ways_is_refused_before_any_run():
+    """``constrained:2`` and ``constrained:2.0`` (or ``energy-normalized`` and its default
+    ``@learned``) would run the same policy twice under two names and compare it with itself."""
+    with pytest.raises(InputError) as info:
+        campaign_from_mapping({**TINY, "policies": ["constrained:2", "constrained:2.0", "energy-normalized",
+                                                    "energy-normalized@learned", "constrained:3"]})
+    message = str(info.value)
+    assert "policies ['constrained:2', 'constrained:2.0'] are one policy written 2 ways; list it once" in message
+    assert "policies ['energy-normalized', 'energy-normalized@learned'] are one policy written 2 ways" in message
+    assert "constrained:3" not in message
+    campaign_from_mapping({**TINY, "policies": ["constrained:2", "constrained:3", "cost-weighted:2@learned"]})
+
+
 def test_resolved_config_keeps_the_campaign_order():
     config = tiny(surfaces={"townsend": {}, "parabola": {"noise_variance": 0.0}})
     resolved = config.resolved()
