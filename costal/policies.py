@@ -303,10 +303,12 @@ def same_policies(policies: Sequence[QueryPolicy]) -> list[list[str]]:
     for policy in policies:
         key: object = ("spec", policy.spec)
         if is_dataclass(policy) and not isinstance(policy, type) and "spec" in {f.name for f in fields(policy)}:
-            stripped = replace(policy, spec="")
+            # The fields themselves, not a copy: `replace` would run the policy's checks (and
+            # their warnings) again.
+            values = (type(policy), tuple((f.name, getattr(policy, f.name)) for f in fields(policy) if f.name != "spec"))
             try:
-                hash(stripped)
-                key = stripped
+                hash(values)
+                key = values
             except TypeError:  # an unhashable field: compare by spec
                 pass
         groups.setdefault(key, []).append(policy.spec)

@@ -247,3 +247,18 @@ def test_the_loop_refuses_one_policy_written_two_ways():
     with pytest.raises(InputError, match=r"policies \['constrained:2', 'constrained:02'\] are one policy"):
         run_lockstep(surface, [RunSpec(policy="constrained:2", trial=0), RunSpec(policy="constrained:02", trial=0)],
                      seed=0, mover=make_mover("kinematic", surface))
+
+
+def test_same_policies_runs_no_policy_check_again():
+    """Comparing policies reads their fields; it builds no copies, so a policy's construction
+    warning (a horizon under one grid step) is not repeated, with an empty spec."""
+    import warnings
+
+    from costal.policies import make_policy, same_policies
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        policies = [make_policy("constrained:0.5"), make_policy("constrained:0.50")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert same_policies(policies) == [["constrained:0.5", "constrained:0.50"]]
