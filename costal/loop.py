@@ -36,7 +36,7 @@ from costal.limits import BUDGET_MAX, TRIAL_MAX, check_whole, whole_problem
 from costal.metrics import rmse, run_metrics
 from costal.movers.base import Leg, MoveRequest, Mover, drive_constants
 from costal.planning.context import plan_runs
-from costal.policies import CandidateView, QueryPolicy, resolve_policy, same_policies
+from costal.policies import CandidateView, QueryPolicy, one_policy_each, resolve_policy
 from costal.records import RunResult, run_id, to_frame
 from costal.seeding import trial_generator
 from costal.surfaces.base import Surface
@@ -221,8 +221,8 @@ def run_lockstep(
     if len({(s.policy_spec, s.trial) for s in specs}) != len(specs):
         raise InputError("each (policy, trial) pair may appear only once in a batch")
     policies = [resolve_policy(s.policy, config.compat) for s in specs]
-    for same in same_policies(list({p.spec: p for p in policies}.values())):
-        raise InputError(f"policies {same} are one policy written {len(same)} ways; list it once")
+    if duplicates := one_policy_each(policies):
+        raise InputError("; ".join(duplicates))
     trials: dict[int, tuple[np.ndarray, list[int]]] = {}
     for spec in specs:
         if spec.trial not in trials:

@@ -312,7 +312,12 @@ def same_policies(policies: Sequence[QueryPolicy]) -> list[list[str]]:
             except TypeError:  # an unhashable field: compare by spec
                 pass
         groups.setdefault(key, []).append(policy.spec)
-    return [specs for specs in groups.values() if len(set(specs)) > 1]
+    return [list(dict.fromkeys(specs)) for specs in groups.values() if len(set(specs)) > 1]
+
+
+def one_policy_each(policies: Sequence[QueryPolicy]) -> list[str]:
+    """One problem line per group of `same_policies` (empty when every policy is listed once)."""
+    return [f"policies {same} are one policy written {len(same)} ways; list it once" for same in same_policies(policies)]
 
 
 def checked_policy(policy: object, label: str) -> QueryPolicy:

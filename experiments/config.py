@@ -129,7 +129,7 @@ def check_values(values: Mapping[str, Any]) -> list[str]:
     """
     from costal.compat import Compat
     from costal.movers import MOVERS
-    from costal.policies import make_policy, same_policies
+    from costal.policies import make_policy, one_policy_each
 
     problems: list[str] = []
     for name, low, high in (("seed", 0, SEED_MAX), ("trials", 1, TRIALS_MAX), ("chunk_trials", 1, TRIALS_MAX)):
@@ -182,8 +182,7 @@ def check_values(values: Mapping[str, Any]) -> list[str]:
             built.append(make_policy(spec, compat))
         except InputError as exc:
             problems.append(str(exc))
-    for same in same_policies(built):
-        problems.append(f"policies {same} are one policy written {len(same)} ways; list it once")
+    problems += one_policy_each(built)
     if "mover" in values and values["mover"] not in MOVERS:
         problems.append(f"unknown mover {values['mover']!r}; choose one of: {', '.join(MOVERS.names())}")
     render = values.get("render")
