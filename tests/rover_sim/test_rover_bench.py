@@ -52,16 +52,15 @@ def test_benchmark_profile_smoke(tmp_path: Path) -> None:
     assert "of mj_step's time: collision" in done.stdout
 
 
-def _bench_module():
-    import importlib.util
+def _benchmarks(monkeypatch: pytest.MonkeyPatch):
+    """`bench_rover` and `rover_bounds`, imported as the scripts import each other (their folder on the path)."""
+    import importlib
 
-    spec = importlib.util.spec_from_file_location("bench_rover", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    monkeypatch.syspath_prepend(str(BENCH.parent))
+    return importlib.import_module("bench_rover"), importlib.import_module("rover_bounds")
 
 
-def test_the_bounds_plane_model_touches_each_wheel_where_the_heightfield_does() -> None:
+def test_the_bounds_plane_model_touches_each_wheel_where_the_heightfield_does(monkeypatch: pytest.MonkeyPatch) -> None:
     """`--bounds` times the wheels on planes laid on the heightfield triangle under each wheel:
     for a rover at rest, each wheel's plane contact is as deep as its deepest heightfield contact."""
     import mujoco
@@ -73,7 +72,7 @@ def test_the_bounds_plane_model_touches_each_wheel_where_the_heightfield_does() 
     from rover_sim.vehicle import WHEELS
     from rover_sim.world import build_world
 
-    bench = _bench_module()
+    _, bench = _benchmarks(monkeypatch)
     surface = get_surface("townsend")
     world = RoverMover(surface).world
     planes = build_world(world.terrain, world.params, world.physics, world.environment, bench._ground_planes)
@@ -108,7 +107,7 @@ def test_benchmark_bounds_smoke(tmp_path: Path) -> None:
     assert "wheels on facet planes" in done.stdout
 
 
-def test_the_bounds_replay_of_recorded_commands_is_the_leg_itself() -> None:
+def test_the_bounds_replay_of_recorded_commands_is_the_leg_itself(monkeypatch: pytest.MonkeyPatch) -> None:
     """`--bounds` times models by replaying a fast leg's per-step commands: under ``fast`` the
     replay ends where the leg did, bit for bit, after as many steps."""
     import mujoco
@@ -119,11 +118,11 @@ def test_the_bounds_replay_of_recorded_commands_is_the_leg_itself() -> None:
     from rover_sim.drive import drive_leg
     from rover_sim.spawn import spawn
 
-    bench = _bench_module()
+    rover, bench = _benchmarks(monkeypatch)
     surface = get_surface("townsend")
     mover = RoverMover(surface)
     world, drive = mover.world, mover.drive
-    task = bench.leg_tasks(surface, 1, 0, 0)[0]
+    task = rover.leg_tasks(surface, 1, 0, 0)[0]
     commands = bench._leg_controls(world, task, drive)
     data = world.new_data()
     spawn(world, data, task.start_m, task.heading_rad, drive.spawn_settle_s)
