@@ -50,7 +50,7 @@ from scipy import stats as sps
 
 from costal.errors import InputError
 from ..campaign.design import check_target
-from .power import ALPHA, SIGN_POWER_METHOD, min_p_holm, sign_pairs_needed
+from .power import ALPHA, SIGN_POWER_METHOD, min_p_holm, pairs_text, sign_pairs_needed
 from .results import CampaignResults
 from .paired_tests import holm
 from .stats import cost_kind, cost_traces
@@ -271,7 +271,7 @@ def target_markdown(results: CampaignResults, targets: dict[str, Target], table:
                       "|---|---|---|---|---|---|---|---|---|"]
             for r in rows.itertuples(index=False):
                 mark = " *" if r.distinguishable else ""
-                need = "—" if not np.isfinite(r.pairs_80) else f"{int(r.pairs_80)}"
+                need = pairs_text(r.pairs_80)
                 lines.append(f"| {r.policy} | {r.baseline} | {r.pairs} | {r.wins} / {r.losses} / {r.ties} | {_p(r.p)} | "
                              f"{_p(r.p_holm)}{mark} | {_p(r.logrank_p)} | {_p(r.min_p)} | {need} |")
         lines.append("")

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .power import ALPHA
+from .power import ALPHA, pairs_text
 
 
 def p_text(p: float) -> str:
@@ -15,8 +15,12 @@ def p_text(p: float) -> str:
 
 
 def needs_text(pairs_80: float) -> str:
-    """``; 80% power needs about N pairs`` (empty where the power analysis gave no number)."""
-    return "" if not np.isfinite(pairs_80) else f"; 80% power needs about {int(pairs_80)} pairs"
+    """``; 80% power needs about N pairs`` (empty where the power analysis gave no number; "more than
+    10,000" where the observed effect is negligible beside its spread, `power.pairs_text`)."""
+    if not np.isfinite(pairs_80):
+        return ""
+    text = pairs_text(pairs_80)
+    return f"; 80% power needs {text} pairs" if text.startswith("more") else f"; 80% power needs about {text} pairs"
 
 
 def verdict_clauses(*, words: tuple[str, str], below: list[str], above: list[str], same: list[str],

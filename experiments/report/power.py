@@ -98,6 +98,22 @@ def sign_pairs_needed(wins: int, losses: int, pairs: int, *, alpha: float = ALPH
     return float(max(floor, math.ceil(n_known * pairs / known)))
 
 
+PLANNING_LIMIT = 10_000
+"""Above this many pairs a power figure is printed as "more than 10,000": the observed effect is
+negligible beside its spread, and the exact count (which the formula still gives, and the tables'
+data keep) would read as a plan nobody can run."""
+
+
+def pairs_text(pairs_80: float) -> str:
+    """A pairs-for-80%-power figure as the pages print it: ``—`` where there is none, thousands
+    separated, and ``more than 10,000`` above `PLANNING_LIMIT`."""
+    if not math.isfinite(pairs_80):
+        return "—"
+    if pairs_80 > PLANNING_LIMIT:
+        return f"more than {PLANNING_LIMIT:,}"
+    return f"{int(pairs_80):,}"
+
+
 def could_not_tell(n: int, family: int, alpha: float = ALPHA) -> str:
     """The findings' clause for a design too small to decide, or "" when it can."""
     if decidable(n, family, alpha):

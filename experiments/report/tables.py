@@ -25,6 +25,7 @@ from ..campaign.config import slug
 from .metric_registry import Metric, better_phrase, converged_flags, metric_frame
 from .metric_registry import table_metrics as registered_table_metrics
 from .results import CampaignResults
+from .power import pairs_text
 
 
 def table_metrics(results: CampaignResults) -> tuple[Metric, ...]:
@@ -138,6 +139,6 @@ def stats_markdown(frame: pd.DataFrame, surface: str, defs: tuple[Metric, ...]) 
             lines.append(f"| {row.policy} | {row.baseline} | {used} | {_num(row.mean_policy, metric.scale)} | "
                          f"{_num(row.mean_baseline, metric.scale)} | {_interval(row.diff, row.diff_lo, row.diff_hi, metric.scale)}{mark} | "
                          f"{_interval(row.ratio, row.ratio_lo, row.ratio_hi)} | {_p(row.p)}{note} | {_p(row.p_holm)} | "
-                         f"{_p(getattr(row, 'min_p', float('nan')))} | {_num(getattr(row, 'pairs_80', float('nan')))} |")
+                         f"{_p(getattr(row, 'min_p', float('nan')))} | {pairs_text(getattr(row, 'pairs_80', float('nan')))} |")
         lines.append("")
     return "\n".join(lines)

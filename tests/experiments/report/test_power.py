@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
+from experiments.report import findings_text, power
 from experiments.report.power import (
     decidable,
     min_p,
@@ -63,3 +64,16 @@ def test_sign_test_pairs_give_about_80_percent_power() -> None:
     # Half the pairs of unknown order: twice the pairs.
     assert sign_pairs_needed(8, 2, 20) == 39
     assert np.isnan(sign_pairs_needed(3, 3, 6)) and np.isnan(sign_pairs_needed(0, 0, 5))
+
+
+def test_a_negligible_effect_is_printed_as_more_than_the_planning_limit() -> None:
+    rng = np.random.default_rng(5)
+    tiny = rng.normal(0.0, 1.0, 40)
+    tiny = tiny - tiny.mean() + 1e-4  # mean 1e-4 against a spread near 1: d_z near 1e-4
+    needed = power.pairs_needed(tiny)
+    assert needed > power.PLANNING_LIMIT  # the formula's count stays in the data
+    assert power.pairs_text(needed) == "more than 10,000"
+    assert findings_text.needs_text(needed) == "; 80% power needs more than 10,000 pairs"
+    assert power.pairs_text(1234.0) == "1,234"
+    assert findings_text.needs_text(12.0) == "; 80% power needs about 12 pairs"
+    assert power.pairs_text(float("nan")) == "—" and findings_text.needs_text(float("nan")) == ""
