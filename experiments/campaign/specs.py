@@ -16,8 +16,9 @@ if TYPE_CHECKING:
     from costal._dist.models import FitConfig
 
 MOVER_OPTION = {"type": ["string", "number", "boolean", "array", "object"],
-                "description": "the mover's options; a table, nested up to 64 deep, for a configuration (rover: `terrain`, "
-                               "`params`, `physics`, `controller`, `limits`, `world_scale`)"}
+                "description": "the mover's options; a table, nested up to 64 deep, for a configuration (rover: `params`, "
+                               "`terrain`, `controller`, `limits`, `physics`, `world_scale`, `workers`, "
+                               "`start_tolerance_m`, `batch`, `threads`, `vector`, `engine`)"}
 """The schema of each key of a ``[mover]`` table other than ``name`` and ``options``."""
 
 

@@ -106,3 +106,28 @@ def test_build_world_edit_sees_the_finished_spec_and_a_visual_marker_changes_no_
     task = [LegTask(start_m=np.array([-6.0, 0.0]), heading_rad=0.0, goal_m=np.array([6.0, 0.0]))]
     row = compare_worlds(plain, marked, task).summary()
     assert row["energy_worst"] == 0.0 and row["outcome_agreement"] == 1.0
+
+
+def test_one_32_bit_rounding_moves_short_smooth_legs_by_parts_per_billion() -> None:
+    """Short Townsend legs (the Warp test's set, `tests/rover_sim/test_warp_batch.py`) are smooth
+    in the model's numbers: the contact time constant changed by 2^-24, one 32-bit rounding,
+    moves their energy by a median of a few parts per billion (one of the eight, which slips on a
+    facet edge, by tenths of a percent). So MuJoCo Warp's median 0.7 % on these legs is not the
+    size of a 32-bit rounding of the model; it comes from how Warp computes them."""
+    from rover_sim.batch import Lanes
+    from rover_sim.runs import LegJob
+
+    rng = np.random.default_rng(0)
+    jobs = []
+    for _ in range(8):
+        start, heading = rng.uniform(-12.0, 12.0, 2), rng.uniform(-np.pi, np.pi)
+        length, bearing = rng.uniform(1.0, 2.0), heading + rng.uniform(-1.2, 1.2)
+        goal = start + length * np.array([np.cos(bearing), np.sin(bearing)])
+        jobs.append(LegJob(goals_m=goal[None], spawn_xy_m=start, spawn_heading_rad=heading))
+    surface = get_surface("townsend")
+    mover = RoverMover(surface)
+    twin = RoverMover(surface, physics=rounding_twin(mover.physics, relative=2.0 ** -24)).world
+    energy = [np.array([r.legs[0].energy.electrical_J for r in Lanes(world).run(jobs)]) for world in (mover.world, twin)]
+    change = np.abs(energy[1] - energy[0]) / energy[0]
+    assert 0.0 < np.median(change) < 1e-7
+    assert np.sum(change < 1e-6) >= 7

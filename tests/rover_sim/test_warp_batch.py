@@ -10,7 +10,9 @@ kernels once, minutes, into Warp's cache) and skipped where ``mujoco_warp`` is n
 The floor comparison is a strict xfail: MuJoCo Warp computes in 32-bit floats with its own
 contact and solver kernels, and its legs lie outside the floor (measured: rigid, 8 legs, energy
 median 0.7 % and worst 2.1 % against the floor's 5e-12 and 1.3 %); it turns into a failure, to
-be made a plain test, the day they agree within it.
+be made a plain test, the day they agree within it. The gap is not one 32-bit rounding of the
+model's numbers: that moves these legs by parts per billion
+(`tests/rover_sim/test_rover_compare.py::test_one_32_bit_rounding_moves_short_smooth_legs_by_parts_per_billion`).
 """
 
 from __future__ import annotations

@@ -125,3 +125,17 @@ def test_the_example_loads_into_what_it_says() -> None:
     assert config.policies == ("constrained:2", "normalized", "energy-normalized@terrain")
     assert config.walk.steps == 8 and config.fit.config().iterations == 50 and config.fit.preset == "fast"
     assert config.render is not None and (config.render.surface, config.render.video) == ("townsend", False)
+
+
+def test_the_schema_names_every_option_of_the_rover_mover() -> None:
+    """The ``[mover]`` key description lists each keyword `RoverMover` takes (a key added to the
+    mover and not to the schema's text would be an option nobody can find)."""
+    import inspect
+    import re
+
+    from costal.movers.rover import RoverMover
+    from experiments.campaign.specs import MOVER_OPTION
+
+    keywords = [name for name in inspect.signature(RoverMover).parameters if name != "surface"]
+    listed = re.findall(r"`(\w+)`", MOVER_OPTION["description"].split("rover:", 1)[1])
+    assert listed == keywords
