@@ -8,6 +8,7 @@ grid's width, so a 20 m and a 25 km surface look alike.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +24,9 @@ TRAIL_RGBA = (1.0, 0.1, 0.55, 1.0)  # magenta: absent from viridis/cividis, the 
 
 @dataclass(frozen=True, kw_only=True)
 class OverlayStyle:
-    """Colours and sizes of the drawn traversal; None sizes scale with the grid width `w`.
+    """Colours and sizes of the drawn traversal; None sizes scale with the grid width `w` (in a
+    close-up, `TraversalPainter(close_up=True)`, at rover scale: the trail's radius at most a tenth
+    of its track, a tyre-track line, and a sample marker's at most a quarter, under the chassis).
 
     Args:
         trail_rgba: trajectory colour.
@@ -95,21 +98,26 @@ class TraversalPainter:
         scene: the scene model.
         traversal: the run's motion.
         style: colours and sizes.
+        close_up: the view is close to the rover (``chase``): default sizes stay within the
+            rover's (`OverlayStyle`): a trail sized for the map (24 m at `w / 250` on the lunar window at
+            true scale, 0.24 m on a 60 m map) would hide the rover it follows.
 
     Attributes:
         flags: draw the start and end flags (set before `start`).
     """
 
-    def __init__(self, scene: SceneModel, traversal: Traversal, style: OverlayStyle | None = None) -> None:
+    def __init__(self, scene: SceneModel, traversal: Traversal, style: OverlayStyle | None = None, *,
+                 close_up: bool = False) -> None:
         self.flags = True  # set False for close-up (chase) views, where a flag would hide the rover
         self.scene = scene
         self.traversal = traversal
         self.style = style = style or OverlayStyle()
         x0, x1, y0, y1 = scene.field.bounds_m
         width = max(x1 - x0, y1 - y0)
-        self.radius = style.trail_radius_m or width / 250
+        track = scene.world.params.track_m if close_up else math.inf
+        self.radius = style.trail_radius_m or min(width / 250, track / 10)
         self.lift = style.lift_m or 1.5 * self.radius
-        self.marker = style.sample_radius_m or width / 110
+        self.marker = style.sample_radius_m or min(width / 110, track / 4)
         self.flag = style.flag_height_m or width / 12
         self._rgba = {k: np.asarray(getattr(style, f"{k}_rgba"), dtype=np.float32) for k in ("trail", "sample", "start", "end")}
         self.vertices, self.clock = self._trail(style.trail_tolerance_m or 0.5 * self.radius)

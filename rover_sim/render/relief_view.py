@@ -13,9 +13,9 @@ Around the tile the coarse DEM is drawn as before, lowered by `ReliefView.drop_m
 drawn DEM rises above any tile that will be shown (the higher of a cell's two triangulations, so
 whichever diagonal the rasteriser takes), plus 1 cm. The coarse DEM thus never hides a crater
 bowl of the tile, and the tile shows as a slab up to `drop_m` proud of the ground around it,
-which is how the physics has it too (outside its tile there is no ground). The near clipping
-plane of such a scene is `NEAR_M` from the camera, so a view close to the rover (``chase``) shows
-it and its tile on a map kilometres wide. Trails, samples and
+which is how the physics has it too (outside its tile there is no ground). The ``chase`` view
+draws the tile under the rover on a map kilometres wide because its near clipping plane is
+centimetres from the camera (`rover_sim.render.scene.CHASE_NEAR_M`). Trails, samples and
 flags are placed on the drawn ground: the relief's where a tile the render draws covers them, the
 lowered DEM elsewhere. The tile is drawn in the ground colour, and views of
 a scene that draws relief carry the label `RELIEF_LABEL`.
@@ -38,7 +38,6 @@ from ..relief_ground import ReliefGround
 RELIEF = "relief"  # geom and hfield name of the drawn tile
 RELIEF_LABEL = "synthetic relief"
 _CLEARANCE_M = 0.01  # the lowered DEM stays this far below every tile shown
-NEAR_M = 0.05  # the near clipping plane of a scene that draws relief, metres from the camera
 
 
 class ReliefView:
@@ -70,10 +69,7 @@ class ReliefView:
                                 pos=[0.0, 0.0, r.low_m], contype=0, conaffinity=0)
 
     def bind(self, model: mujoco.MjModel, terrain_geom: str) -> None:
-        """Look up the compiled tile, and the DEM geom that `lower` moves; bring the near clipping
-        plane to `NEAR_M` (MuJoCo's default, 1 % of the model's extent, is 85 m on the lunar window
-        at true scale: closer than that, the rover and its tile would not be drawn)."""
-        model.vis.map.znear = min(float(model.vis.map.znear), NEAR_M / float(model.stat.extent))
+        """Look up the compiled tile, and the DEM geom that `lower` moves."""
         self._hfield = int(model.hfield(RELIEF).id)
         self._adr = int(model.hfield_adr[self._hfield])
         self._geom = int(model.geom(RELIEF).id)
@@ -170,4 +166,4 @@ def triangulated_top(x: np.ndarray, y: np.ndarray, h: np.ndarray, xy_m: np.ndarr
     return np.maximum(main, cross)
 
 
-__all__ = ["NEAR_M", "RELIEF", "RELIEF_LABEL", "ReliefView", "triangulated_top"]
+__all__ = ["RELIEF", "RELIEF_LABEL", "ReliefView", "triangulated_top"]

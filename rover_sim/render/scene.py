@@ -11,7 +11,11 @@ up by name. It holds
   learned GP mean), lifted above the terrain, in geom group `SHEET_GROUP`;
 - cameras ``"top"`` (the world's), ``"oblique"`` (looking at the grid from `oblique_azimuth_deg`,
   `oblique_elevation_deg`, framing it) and ``"chase"`` on a mocap body that `SceneModel.set_chase`
-  moves to the world's chase camera each frame;
+  moves to the world's chase camera each frame. `SceneModel.aim` sets the near clipping plane
+  per camera before a view is drawn: the overviews keep MuJoCo's default (1 % of the model's
+  extent, which keeps their depth resolution), the chase view has it `CHASE_NEAR_M` from the
+  camera (the default is 85 m on the lunar window at true scale, farther than the chase camera
+  is from the rover, whose view would show sky only);
 - where the world drives synthetic relief (and `build_scene` is asked to draw it), a copy of its
   rover-following tile, moved to where the drawn rover is (`rover_sim.render.relief_view`).
 
@@ -37,6 +41,7 @@ CAMERAS = (TOP, OBLIQUE, CHASE)
 SHEET_GROUP = 2  # geom group of the GP-mean sheet: hide it with MjvOption.geomgroup[SHEET_GROUP] = 0
 _SURFACES = ("terrain", "sheet", RELIEF)  # geom names of the drawn heightfields
 _CHASE_RIG = "chase_rig"
+CHASE_NEAR_M = 0.05  # the chase view's near clipping plane, metres from the camera (`SceneModel.aim`)
 _EDGE_RGB = (40, 40, 40)  # outline of the sample grid in the terrain texture
 _EDGE_PX = 2  # its half-width, texture pixels
 _MIN_RELIEF_M = 1e-3  # MuJoCo needs a positive hfield elevation scale
@@ -113,6 +118,8 @@ class SceneModel:
         display_heights_m: `(ny, nx)` display heights, metres.
         config: the look.
         relief: the drawn relief tile, or None where no relief is drawn.
+        overview_near: the compiled near clipping plane (a fraction of the model's extent,
+            `MjModel.vis.map.znear`), which the overview cameras keep.
     """
 
     model: mujoco.MjModel
@@ -125,6 +132,13 @@ class SceneModel:
     display_heights_m: np.ndarray
     config: SceneConfig
     relief: ReliefView | None = None
+    overview_near: float = 0.01
+
+    def aim(self, camera: str) -> None:
+        """Set the near clipping plane for a view from `camera` (module docstring); call it before
+        `OffscreenRenderer.update`, which reads it."""
+        chase = min(self.overview_near, CHASE_NEAR_M / float(self.model.stat.extent))
+        self.model.vis.map.znear = chase if camera == CHASE else self.overview_near
 
     def ground_at(self, xy_m: np.ndarray) -> np.ndarray:
         """Height of the drawn terrain at `(k, 2)` world points (bilinear), metres: with drawn relief,
@@ -236,7 +250,8 @@ def build_scene(world: RoverWorld, field: FieldMap, *, sheet: FieldMap | None = 
         view.place(model, np.asarray(terrain.centre_m))
     data = mujoco.MjData(model)
     scene = SceneModel(model=model, data=data, world=world, field=field, value_range=value_range,
-                       display_x_m=dx, display_y_m=dy, display_heights_m=heights, config=config, relief=view)
+                       display_x_m=dx, display_y_m=dy, display_heights_m=heights, config=config, relief=view,
+                       overview_near=float(model.vis.map.znear))
     scene.forward()
     return scene
 

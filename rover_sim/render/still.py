@@ -47,12 +47,14 @@ def render_still(scene: SceneModel, traversal: Traversal, *, cameras: Sequence[s
     if scene.relief is not None:
         last = len(traversal.legs) - 1
         scene.show_relief(traversal.pose(last, float(traversal.durations_s[last]))[0][None, :2])
-    painter = TraversalPainter(scene, traversal, style)
+    painters = {close: TraversalPainter(scene, traversal, style, close_up=close) for close in {c == CHASE for c in cameras}}
     views = []
     with OffscreenRenderer(scene.model, settings) as renderer:
         renderer.label = None if scene.relief is None else RELIEF_LABEL
         for camera in cameras:
+            painter = painters[camera == CHASE]
             renderer.option.geomgroup[SHEET_GROUP] = camera != TOP  # a sheet seen from above hides the trail
+            scene.aim(camera)
             mjv_scene = renderer.update(scene.data, camera)
             scene.adjust(mjv_scene)
             layers = Layers(mjv_scene)

@@ -83,7 +83,7 @@ def render_video(scene: SceneModel, traversal: Traversal, path: str | Path, *, c
     if scene.relief is not None:
         scene.show_relief(np.array([traversal.pose(int(leg), float(t_s))[0][:2]
                                     for leg, t_s in zip(schedule.leg, schedule.t_s)]))
-    painter = TraversalPainter(scene, traversal, style)
+    painter = TraversalPainter(scene, traversal, style, close_up=camera == CHASE)
     path.parent.mkdir(parents=True, exist_ok=True)
     # Encode into a hidden file beside `path` and rename it at the end: a failed render leaves
     # neither a truncated video nor a missing one where a video of the user's already was.
@@ -138,6 +138,7 @@ def _encode(scene: SceneModel, painter: TraversalPainter, schedule: Any, out: Pa
         writer.send(None)
         with OffscreenRenderer(scene.model, settings) as renderer:
             renderer.label = None if scene.relief is None else RELIEF_LABEL
+            scene.aim(camera)
             mjv_scene = renderer.update(scene.data, camera)
             scene.adjust(mjv_scene)
             layers = Layers(mjv_scene)

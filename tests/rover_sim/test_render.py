@@ -261,3 +261,50 @@ def test_a_failing_context_names_the_packages_to_install(gl: None) -> None:
     assert "could not create an off-screen OpenGL context" in out.stdout
     assert "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri" in out.stdout
     assert "MUJOCO_GL=osmesa" in out.stdout
+
+
+def _wide_scene_and_leg():  # -> tuple[SceneModel, Traversal]
+    """A 6 km map at true scale (the lunar window's size) and a 10 m straight leg across its middle."""
+    from rover_sim.render.scene import SceneConfig, build_scene
+    from rover_sim.terrain import TerrainConfig, sample_terrain
+    from rover_sim.world import build_world
+
+    true = WorldScale(horizontal_m=1.0, vertical_m=1.0)
+    terrain = sample_terrain(lambda xy: 0.01 * xy[:, 0], (0.0, 6000.0, 0.0, 6000.0), true, TerrainConfig(cell_m=100.0))
+    axis = np.linspace(100.0, 5900.0, 11)
+    gx, gy = np.meshgrid(axis, axis)
+    points = np.column_stack([gx.ravel(), gy.ravel()])
+    field = FieldMap.from_points(points, np.sin(points[:, 0] / 1000.0), label="target")
+    scene = build_scene(build_world(terrain), field, config=SceneConfig(display_cells=32, texture_px=128))
+    x = np.linspace(3000.0, 3010.0, 21)
+    leg = np.column_stack([2.0 * (x - x[0]), x, np.full_like(x, 3000.0), 0.01 * x])
+    return scene, Traversal(legs=(leg,), samples_xy_m=leg[[0, -1], 1:3], sample_legs=np.array([0, 1]))
+
+
+def test_the_chase_view_clips_centimetres_from_its_camera_the_overviews_at_mujocos_default() -> None:
+    from rover_sim.render.scene import CHASE, CHASE_NEAR_M, OBLIQUE, TOP
+
+    scene, _ = _wide_scene_and_leg()
+    extent = float(scene.model.stat.extent)
+    default = scene.overview_near
+    assert default * extent > 50.0  # MuJoCo's 1 % of a 6 km model: farther than the chase camera sits
+    scene.aim(CHASE)
+    assert scene.model.vis.map.znear * extent == pytest.approx(CHASE_NEAR_M)
+    for camera in (TOP, OBLIQUE):
+        scene.aim(camera)
+        assert scene.model.vis.map.znear == default
+
+
+@pytest.mark.gl
+def test_a_chase_view_of_a_map_kilometres_wide_shows_the_rover_and_its_trail(gl) -> None:
+    """At true scale the map-sized default near plane (85 m) and trail (24 m radius) left a chase
+    view with sky or a magenta wall only; its close-up sizes are the rover's."""
+    from rover_sim.render.still import render_still
+
+    scene, leg = _wide_scene_and_leg()
+    image = render_still(scene, leg, cameras=["chase"], settings=RenderSettings(width=160, height=120)).astype(int)
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    trail = (np.abs(r - 255 * TRAIL_RGBA[0]) < 60) & (g < 90) & (np.abs(b - 255 * TRAIL_RGBA[2]) < 70)
+    chassis = (r > 150) & (g > 130) & (b < 80)  # the yellow chassis
+    assert 0.005 < trail.mean() < 0.2  # a line behind the rover, not a wall
+    assert chassis.mean() > 0.01

@@ -15,9 +15,9 @@ from rover_sim.environment import MOON
 from rover_sim.relief import ReliefSpec
 from rover_sim.relief_ground import ReliefGround
 from rover_sim.render.field import FieldMap
-from rover_sim.render.relief_view import NEAR_M, RELIEF
+from rover_sim.render.relief_view import RELIEF
 from rover_sim.render.renderer import RenderSettings
-from rover_sim.render.scene import SceneConfig, SceneModel, build_scene
+from rover_sim.render.scene import CHASE, OBLIQUE, CHASE_NEAR_M, SceneConfig, SceneModel, build_scene
 from rover_sim.render.timeline import Traversal, VideoTiming
 from rover_sim.runs import LegJob, run_job
 from rover_sim.scale import WorldScale
@@ -134,8 +134,7 @@ def test_a_scene_without_relief_is_the_scene_of_before(worlds) -> None:
     assert np.array_equal(ignored.model.hfield_data, before.model.hfield_data)
     assert ignored.model.vis.map.znear == before.model.vis.map.znear  # MuJoCo's default near plane
     drawn = build_scene(world, _field(), config=LOOK)
-    assert drawn.model.vis.map.znear * drawn.model.stat.extent == pytest.approx(NEAR_M)  # the rover stays in view
-    assert before.model.vis.map.znear * before.model.stat.extent > 10 * NEAR_M
+    assert drawn.model.vis.map.znear == before.model.vis.map.znear  # relief leaves the overviews' plane
     assert np.array_equal(ignored.model.geom_pos, before.model.geom_pos)
     xy = np.array([[12.3, 40.1], [30.0, 30.0]])
     assert np.array_equal(ignored.ground_at(xy), before.ground_at(xy))
