@@ -19,6 +19,7 @@ replicate's own report into ``DIR/seed-<N>/report``, and into ``DIR/report``:
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -226,34 +227,60 @@ def replicates_markdown(frame: pd.DataFrame, seeds: Sequence[int]) -> str:
 
 def write_replicated_report(root: Path, *, out: Path | None = None, baselines: Sequence[str] | None = None,
                             target_nrmse: float | None = None) -> list[Path]:
-    """Each replicate's report, then the pooled pages and ``replicates.md`` in ``out`` (default
-    ``root/report``); returns the files written there."""
+    """Each replicate's report, then the pooled pages and ``replicates.md``; returns the files
+    of the pooled folder.
+
+    Without `out` each replicate's report goes into its store (``root/seed-<N>/report``) and the
+    pooled pages into ``root/report``. With `out` nothing inside the stores changes: the pooled
+    pages go into `out` and each replicate's report into ``out/seed-<N>``. Every replicate's
+    lock is taken before anything is written (exclusive for a report inside it, shared for one
+    elsewhere), so a campaign still writing one of them is refused with nothing written.
+
+    Raises:
+        StoreBusy: a campaign is writing one of the replicates.
+        InputError: `out` is a file, or a folder holding files no costal report wrote.
+    """
     from costal.store.store import write_index
-    from .report.write import write_report
+    from .report.write import holds_foreign_files, report_lock, write_report
     from .report.statistics import write_statistics
     from .report.tables import write_tables
 
     root = Path(root)
     index = read_index(root)
     seeds = [int(s) for s in index["seeds"]]
-    for seed in seeds:
-        write_report(replicate_dir(root, seed), baselines=baselines, target_nrmse=target_nrmse)
-    loaded = [(s, load_results(replicate_dir(root, s))) for s in seeds]
     folder = Path(out) if out is not None else root / "report"
     if folder.exists() and not folder.is_dir():
         raise InputError(f"--out {folder} exists and is not a directory; choose a directory for the report")
-    folder.mkdir(parents=True, exist_ok=True)
-    frame = agreement({s: replicate_tables(r, baselines, target_nrmse) for s, r in loaded})
-    page, csv = folder / "replicates.md", folder / "replicates.csv"
-    write_bytes(page, replicates_markdown(frame, seeds).encode("utf-8"))
-    write_bytes(csv, frame.to_csv(index=False).encode("utf-8"))
-    written = [page, csv]
-    together = pooled(loaded)
-    written += write_tables(together, folder)
-    written += write_statistics(together, folder, baselines=baselines, target_nrmse=target_nrmse)
+    if out is not None and holds_foreign_files(folder):
+        raise InputError(f"--out {folder} is not empty and holds no costal report; costal never overwrites files it "
+                         "did not write, so choose a new or empty directory")
+    stores = {seed: replicate_dir(root, seed) for seed in seeds}
+    reports = {seed: store / "report" if out is None else folder / store.name for seed, store in stores.items()}
+    locks = []
+    try:
+        for seed, store in stores.items():
+            locks.append(report_lock(store, reports[seed], locked=False))
+        for seed, store in stores.items():
+            write_report(store, out=None if out is None else reports[seed], baselines=baselines,
+                         target_nrmse=target_nrmse, locked=True)
+        loaded = [(s, load_results(stores[s])) for s in seeds]
+        folder.mkdir(parents=True, exist_ok=True)
+        frame = agreement({s: replicate_tables(r, baselines, target_nrmse) for s, r in loaded})
+        page, csv = folder / "replicates.md", folder / "replicates.csv"
+        write_bytes(page, replicates_markdown(frame, seeds).encode("utf-8"))
+        write_bytes(csv, frame.to_csv(index=False).encode("utf-8"))
+        written = [page, csv]
+        together = pooled(loaded)
+        written += write_tables(together, folder)
+        written += write_statistics(together, folder, baselines=baselines, target_nrmse=target_nrmse)
+    finally:
+        for lock in locks:
+            if lock is not None:
+                lock.release()
+    links = [os.path.relpath(reports[s], folder).replace(os.sep, "/") for s in seeds]
     readme = folder / "README.md"
     write_bytes(readme, ("# Report: replicated campaign\n\n" + f"Seeds {seeds}; each replicate's own report is in "
-                         + ", ".join(f"`{replicate_dir(Path('..'), s).as_posix()}/report`" for s in seeds)
+                         + ", ".join(f"`{link}`" for link in links)
                          + ". Here: the pooled pages (every replicate's pairs together) and `replicates.md`.\n\n"
                          + "\n".join(f"- [{p.name}]({p.name})" for p in written) + "\n").encode("utf-8"))
     write_index(folder, [*written, readme], replace=True)

@@ -74,10 +74,10 @@ def write_report(root: Path, *, out: Path | None = None, paths_surface: str | No
     folder = Path(out) if out is not None else root / REPORT
     if folder.exists() and not folder.is_dir():
         raise InputError(f"--out {folder} exists and is not a directory; choose a directory for the report")
-    if out is not None and folder.resolve() != (root / REPORT).resolve() and _holds_foreign_files(folder):
+    if out is not None and folder.resolve() != (root / REPORT).resolve() and holds_foreign_files(folder):
         raise InputError(f"--out {folder} is not empty and holds no costal report; costal never overwrites files it "
                          "did not write, so choose a new or empty directory")
-    lock = _report_lock(root, folder, locked)
+    lock = report_lock(root, folder, locked)
     try:
         inside = out is None or os.path.abspath(folder).startswith(os.path.join(os.path.abspath(root), ""))
         if inside:
@@ -93,14 +93,22 @@ def write_report(root: Path, *, out: Path | None = None, paths_surface: str | No
             lock.release()
 
 
-def _holds_foreign_files(folder: Path) -> bool:
-    """`folder` holds files but no index of a report costal wrote there (`write_index`)."""
+def holds_foreign_files(folder: Path) -> bool:
+    """`folder` holds files but no index of a report costal wrote there (`write_index`): a folder
+    a report may not write into."""
     if not folder.is_dir() or (folder / INDEX).is_file():
         return False
     return any(not is_temporary(p) for p in folder.iterdir())
 
 
-def _report_lock(root: Path, folder: Path, locked: bool) -> StoreLock | None:
+def report_lock(root: Path, folder: Path, locked: bool) -> StoreLock | None:
+    """The lock a report of `root` into `folder` holds (None when the caller holds it already):
+    exclusive when `folder` is inside the store, shared when elsewhere.
+
+    Raises:
+        StoreBusy: a campaign is writing `root`.
+        StorageError: the lock file cannot be made (the message says to write elsewhere).
+    """
     if locked:
         return None
     inside = folder.resolve().is_relative_to(root.resolve())

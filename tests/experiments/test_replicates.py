@@ -102,6 +102,28 @@ def test_a_replicated_campaign_stores_each_seed_as_its_own_campaign(reference: P
     assert "Target NRMSE 0.5 (set with --target-nrmse)" in (out / "report" / "cost_to_target.md").read_text()
     assert main(["report", str(out), "--target-nrmse", "-2"]) == 2
     assert "--target-nrmse must be a positive number" in capsys.readouterr().err
+    # --out leaves the stores as they are: every page, the replicates' too, goes under it.
+    stored = {p: p.read_bytes() for p in sorted(out.glob("seed-*/report/*"))}
+    stamps = {p: p.stat().st_mtime_ns for p in stored}
+    elsewhere = tmp_path / "elsewhere"
+    assert main(["report", str(out), "--out", str(elsewhere)]) == 0
+    assert {p: p.read_bytes() for p in sorted(out.glob("seed-*/report/*"))} == stored
+    assert {p: p.stat().st_mtime_ns for p in stored} == stamps
+    for name in ("seed-3/findings.md", "seed-4/findings.md", "replicates.md", "findings.md"):
+        assert (elsewhere / name).stat().st_size > 0
+    assert "`seed-3`, `seed-4`" in (elsewhere / "README.md").read_text()
+    # A campaign still writing one replicate: refused before anything is written, in one line.
+    from costal.store import StoreLock
+
+    late = tmp_path / "late"
+    capsys.readouterr()
+    with StoreLock(out / "seed-4", what="campaign"):
+        assert main(["report", str(out), "--out", str(late)]) == 75
+        assert main(["report", str(out)]) == 75
+    err = capsys.readouterr().err
+    assert err.count("\n") == 2 and "seed-4 is in use by another costal process" in err
+    assert not late.exists()
+    assert {p: p.stat().st_mtime_ns for p in stored} == stamps
     # Rerunning with the same seeds but another campaign names what differs, not "other replicates (seeds [3, 4])".
     base = ["campaign", str(toml), "--out", str(out), "--workers", "0", "--no-progress"]
     assert main(base + ["--seeds", "3,4", "--trials", "3"]) == 2
