@@ -32,8 +32,9 @@ class CandidateModel(Model):
 
     def __init__(self, xy: np.ndarray, mean: np.ndarray, var: np.ndarray, noise: float) -> None:
         super().__init__()
-        self._xy = torch.as_tensor(np.asarray(xy, dtype=np.float64))
-        self._mean = torch.as_tensor(np.asarray(mean, dtype=np.float64))
+        # copies: a caller's read-only arrays (the learner's frozen predictions) never back a tensor
+        self._xy = torch.tensor(np.asarray(xy, dtype=np.float64))
+        self._mean = torch.tensor(np.asarray(mean, dtype=np.float64))
         self._var = torch.as_tensor(np.maximum(np.asarray(var, dtype=np.float64), 0.0))
         self._noise = float(noise)
 
