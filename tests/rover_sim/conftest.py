@@ -21,6 +21,21 @@ BOUNDS = (-10.0, 10.0, -6.0, 6.0)  # the sample grid of the test terrains, metre
 ElevationFn = Callable[[np.ndarray], np.ndarray]
 
 
+def short_townsend_jobs(count: int, seed: int) -> list:  # -> list[LegJob]
+    """New rovers at random points of Townsend's middle, each with one 1-2 m leg (the short,
+    smooth legs the Warp and 32-bit-rounding comparisons drive)."""
+    from rover_sim.runs import LegJob
+
+    rng = np.random.default_rng(seed)
+    jobs = []
+    for _ in range(count):
+        start, heading = rng.uniform(-12.0, 12.0, 2), rng.uniform(-np.pi, np.pi)
+        length, bearing = rng.uniform(1.0, 2.0), heading + rng.uniform(-1.2, 1.2)
+        goal = start + length * np.array([np.cos(bearing), np.sin(bearing)])
+        jobs.append(LegJob(goals_m=goal[None], spawn_xy_m=start, spawn_heading_rad=heading))
+    return jobs
+
+
 def flat(xy: np.ndarray) -> np.ndarray:
     return np.zeros(len(xy))
 

@@ -13,7 +13,7 @@ from costal.surfaces import get_surface
 from rover_sim.compare import ROUNDING_CHANGE, Agreement, LegOutcome, LegTask, compare_worlds, rounding_twin
 from rover_sim.world import PHYSICS_PRESETS, TERRAIN, build_world, physics_preset, surface_facets
 
-from .conftest import flat, ramp
+from .conftest import flat, ramp, short_townsend_jobs
 
 
 @pytest.mark.parametrize("preset", sorted(PHYSICS_PRESETS))
@@ -115,15 +115,8 @@ def test_one_32_bit_rounding_moves_short_smooth_legs_by_parts_per_billion() -> N
     facet edge, by tenths of a percent). So MuJoCo Warp's median 0.7 % on these legs is not the
     size of a 32-bit rounding of the model; it comes from how Warp computes them."""
     from rover_sim.batch import Lanes
-    from rover_sim.runs import LegJob
 
-    rng = np.random.default_rng(0)
-    jobs = []
-    for _ in range(8):
-        start, heading = rng.uniform(-12.0, 12.0, 2), rng.uniform(-np.pi, np.pi)
-        length, bearing = rng.uniform(1.0, 2.0), heading + rng.uniform(-1.2, 1.2)
-        goal = start + length * np.array([np.cos(bearing), np.sin(bearing)])
-        jobs.append(LegJob(goals_m=goal[None], spawn_xy_m=start, spawn_heading_rad=heading))
+    jobs = short_townsend_jobs(8, seed=0)
     surface = get_surface("townsend")
     mover = RoverMover(surface)
     twin = RoverMover(surface, physics=rounding_twin(mover.physics, relative=2.0 ** -24)).world

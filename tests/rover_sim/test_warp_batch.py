@@ -28,8 +28,10 @@ from costal.movers.rover import RoverMover  # noqa: E402
 from costal.surfaces import get_surface  # noqa: E402
 from rover_sim.batch import Lanes  # noqa: E402
 from rover_sim.compare import rounding_twin  # noqa: E402
-from rover_sim.runs import JobResult, LegJob  # noqa: E402
+from rover_sim.runs import JobResult  # noqa: E402
 from rover_sim.warp_batch import WarpLanes  # noqa: E402
+
+from .conftest import short_townsend_jobs  # noqa: E402
 
 pytestmark = pytest.mark.slow
 GROUNDS = ("rigid", "lunar-regolith")
@@ -53,25 +55,13 @@ def _value(result: JobResult, field: str) -> float:
     return leg.energy.electrical_J if field == "energy" else leg.path_length_m
 
 
-def _jobs(count: int, seed: int) -> list[LegJob]:
-    """New rovers at random points of Townsend's middle, each with one 1-2 m leg."""
-    rng = np.random.default_rng(seed)
-    jobs = []
-    for _ in range(count):
-        start, heading = rng.uniform(-12.0, 12.0, 2), rng.uniform(-np.pi, np.pi)
-        length, bearing = rng.uniform(1.0, 2.0), heading + rng.uniform(-1.2, 1.2)
-        goal = start + length * np.array([np.cos(bearing), np.sin(bearing)])
-        jobs.append(LegJob(goals_m=goal[None], spawn_xy_m=start, spawn_heading_rad=heading))
-    return jobs
-
-
 @pytest.fixture(scope="module", params=GROUNDS)
 def driven(request: pytest.FixtureRequest) -> Driven:
     """The legs driven on CPU MuJoCo, its rounding twin and Warp's CPU device."""
     surface = get_surface("townsend", ground=request.param)
     mover = RoverMover(surface)
     twin = RoverMover(surface, physics=rounding_twin(mover.physics)).world
-    jobs = _jobs(4, seed=0) if request.param == "rigid" else _jobs(4, seed=0)[3:]
+    jobs = short_townsend_jobs(4, seed=0) if request.param == "rigid" else short_townsend_jobs(4, seed=0)[3:]
     lanes = WarpLanes(mover.world, device="cpu")
     return Driven(cpu=Lanes(mover.world).run(jobs), floor=Lanes(twin).run(jobs), warp=lanes.run(jobs), lanes=lanes)
 
