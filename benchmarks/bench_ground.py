@@ -12,10 +12,14 @@ Prints, for the default rover's wheel (r = 0.165 m, b = 0.10 m):
    has no equilibrium: steeper than the soil lets it climb), the largest sinkage and the energy per
    metre (the README's table);
 4. the cost: CPU seconds per simulated second of those legs on each soil against the same legs
-   on the rigid ground under the same (``fast``) physics, side by side, and the ratio.
+   on the rigid ground under the same (``fast``) physics, side by side, and the ratio. Each leg is
+   driven `--repeat` times, the grounds taking turns, and its least CPU time counts (the legs are
+   deterministic, so the repeats differ only by what else the machine was doing; the least is
+   the leg's own cost, as `timeit` takes it).
 
     .venv/bin/python benchmarks/bench_ground.py                  # slopes 0 5 10 15 20 25
     .venv/bin/python benchmarks/bench_ground.py --slopes 0 15    # fewer legs
+    .venv/bin/python benchmarks/bench_ground.py --repeat 5       # a busy machine: more turns
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ import math
 import numpy as np
 
 from rover_sim.environment import MOON
-from rover_sim.ground_rig import climb
+from rover_sim.ground_rig import Climb, climb
 from rover_sim.params import RoverParams
 from rover_sim.soil import RIGID, SOILS
 from rover_sim.wheel_soil import bekker_sinkage_m, steady_slip, wheel_soil
@@ -36,7 +40,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--slopes", type=float, nargs="+", default=[0.0, 5.0, 10.0, 15.0, 20.0, 25.0])
     parser.add_argument("--soils", nargs="+", default=list(SOILS))
+    parser.add_argument("--repeat", type=int, default=3, help="drives of each leg; the least CPU time counts")
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error("--repeat must be at least 1")
     p = RoverParams()
     r, b = p.wheel_radius_m, p.wheel_width_m
     loads = {"Moon": p.total_mass_kg * 1.62 / 4, "Earth": p.total_mass_kg * 9.81 / 4}
@@ -57,10 +64,20 @@ def main() -> None:
     print("\n3. the rover in MuJoCo up uniform slopes, lunar gravity (15 m legs)")
     print(f"{'ground':16s} {'slope':>5s} {'end':>8s} {'slip':>6s} {'closed':>6s} {'sink mm':>7s} {'J/m':>7s} {'cpu/sim':>8s}")
     cost: dict[str, list[float]] = {}
-    for ground in [RIGID, *args.soils]:
-        env = MOON.with_ground(ground)
+    grounds = [RIGID, *args.soils]
+    legs: dict[tuple[str, float], Climb] = {}
+    for _ in range(args.repeat):  # the grounds take turns, so a busy spell slows them alike
         for slope in args.slopes:
-            c = climb(env, slope)
+            for ground in grounds:
+                c = climb(MOON.with_ground(ground), slope)
+                best = legs.get((ground, slope))
+                if best is not None and (best.reason, best.sim_s) != (c.reason, c.sim_s):
+                    raise SystemExit(f"{ground} at {slope} deg drove differently on a repeat: the legs must be deterministic")
+                if best is None or c.cpu_s < best.cpu_s:
+                    legs[ground, slope] = c
+    for ground in grounds:
+        for slope in args.slopes:
+            c = legs[ground, slope]
             closed = "-" if c.slip_closed is None or math.isnan(c.slip_closed) else f"{c.slip_closed:.3f}"
             if c.slip_closed is None:
                 closed = "n/a"
@@ -70,7 +87,7 @@ def main() -> None:
             totals = cost.setdefault(ground, [0.0, 0.0])
             totals[0] += c.cpu_s
             totals[1] += c.sim_s
-    print("\n4. cost: CPU ms per simulated second, same slopes, fast physics")
+    print(f"\n4. cost: CPU ms per simulated second, same slopes, fast physics (least of {args.repeat} drives per leg)")
     rigid = cost[RIGID][0] / cost[RIGID][1]
     for ground, (cpu, sim) in cost.items():
         print(f"{ground:16s} {cpu / sim * 1e3:7.2f} ms   x{cpu / sim / rigid:.2f} of rigid")

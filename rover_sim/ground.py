@@ -118,6 +118,17 @@ class GroundTable:
         return out[:, 0], out[:, 1], out[:, 2], out[:, 3]
 
 
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """`indices` as the equal slice where they are evenly increasing, else themselves."""
+    values = [int(i) for i in np.asarray(indices).ravel()]
+    if len(values) < 2:
+        return np.asarray(indices)
+    step = values[1] - values[0]
+    if step <= 0 or any(b - a != step for a, b in zip(values, values[1:])):
+        return np.asarray(indices)
+    return slice(values[0], values[-1] + 1, step)
+
+
 def _cell(grid: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Lower cell indices and fractions of `values` on the increasing `grid`, clamped (np.clip
     costs several times more than minimum/maximum on four values)."""
@@ -225,6 +236,9 @@ class SoilGround:
         self.last_slip: list[float] = [0.0] * 4  # each wheel's slip at the last update
         self.last_sinkage: list[float] = [0.0] * 4  # and its sinkage, metres
         self._settings = np.zeros((3, 4))  # offsets, damping, resistance torques
+        # The same addresses as slices where they are evenly spaced (the vehicle's order: hub and
+        # tread alternate): slice assignment costs a fraction of fancy indexing on four values.
+        self._tread_at, self._tendon_at, self._geom_at = (_as_slice(a) for a in (tread_dofs, tendons, tread_geoms))
 
     def loads(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """`(4,)` normal contact force on each tread, N (elliptic cones: a contact's first
@@ -251,7 +265,10 @@ class SoilGround:
 
         Four wheels in plain floats: at this size Python arithmetic costs a fraction of numpy's
         per-call overhead (this runs once per control period; `rover_sim.ground_batch.soil_settings`
-        is the same evaluation over a leading axis of legs, bit for bit).
+        is the same evaluation over a leading axis of legs, bit for bit). The clamps are written
+        out as the comparisons Python's `min` and `max` make (`max(a, b)` is `b if b > a else a`,
+        `min(a, b)` is `b if b < a else a`), which gives the same values, NaN included, without a
+        call per clamp.
         """
         qvel, command, loads, qw, qz = self.read(model, data)
         blend = self.blend
@@ -260,33 +277,57 @@ class SoilGround:
         yaw = 2.0 * math.atan2(qz, qw)  # heading of a chassis that is near level
         lateral = -math.sin(yaw) * qvel[dof] + math.cos(yaw) * qvel[dof + 1]
         yaw_rate = qvel[dof + 5]
-        friction = []
         lo_slip, hi_slip = self._slip_range
-        radius = self.table.radius_m
-        damping, offset, resistance_Nm, slips, sinkages = [], [], [], [], []
+        radius, mu, wheel_x = self.table.radius_m, self._mu, self._wheel_x
+        grid_loads, grid_slips, rows = self._loads, self._slips, self._rows
+        lo_load, hi_load = grid_loads[0], grid_loads[-1]
+        last_load, last_slip = len(grid_loads) - 2, len(grid_slips) - 2
+        floor, hypot = _OMEGA_FLOOR, math.hypot
+        damping, offset, resistance_Nm, friction = [0.0] * 4, [0.0] * 4, [0.0] * 4, [0.0] * 4
+        slips, sinkages = [0.0] * 4, [0.0] * 4
         for i, (hub, tread) in enumerate(self._dof_pairs):
             omega, u = qvel[hub], qvel[tread]
-            speed = max(abs(omega), _OMEGA_FLOOR)
+            speed = abs(omega)
+            speed = floor if floor > speed else speed
             # The hub follows its servo within milliseconds: over the period it turns the way it is
             # commanded, so the offset takes that direction (the hub's own at its start would push
             # the wrong way for a whole period when it reverses).
-            direction = max(-1.0, min(1.0, command[i] / _OMEGA_FLOOR))
+            direction = command[i] / floor
+            direction = direction if direction < 1.0 else 1.0
+            direction = direction if direction > -1.0 else -1.0
             slip = -u / speed if omega >= 0 else u / speed
-            slip = max(lo_slip, min(hi_slip, slip))
+            slip = slip if slip < hi_slip else hi_slip
+            slip = slip if slip > lo_slip else lo_slip
+            load = loads[i]
             if soft is None:
-                torque, slope, resistance, sinkage = self._interpolate(loads[i], slip)
+                at = load if load < hi_load else hi_load
+                at = at if at > lo_load else lo_load
+                li = bisect_right(grid_loads, at) - 1
+                li = li if li < last_load else last_load
+                si = bisect_right(grid_slips, slip) - 1
+                si = si if si < last_slip else last_slip
+                lf = (at - grid_loads[li]) / (grid_loads[li + 1] - grid_loads[li])
+                sf = (slip - grid_slips[si]) / (grid_slips[si + 1] - grid_slips[si])
+                a, b, c, d = rows[li][si], rows[li][si + 1], rows[li + 1][si], rows[li + 1][si + 1]
+                w00, w01, w10, w11 = (1 - lf) * (1 - sf), (1 - lf) * sf, lf * (1 - sf), lf * sf
+                torque = w00 * a[0] + w01 * b[0] + w10 * c[0] + w11 * d[0]
+                slope = w00 * a[1] + w01 * b[1] + w10 * c[1] + w11 * d[1]
+                resistance = w00 * a[2] + w01 * b[2] + w10 * c[2] + w11 * d[2]
+                sinkage = w00 * a[3] + w01 * b[3] + w10 * c[3] + w11 * d[3]
             else:
-                torque, slope, resistance, sinkage = self._blended(soft[i], loads[i], slip)
-            side = abs(lateral + yaw_rate * self._wheel_x[i])
+                torque, slope, resistance, sinkage = self._blended(soft[i], load, slip)
+            side = abs(lateral + yaw_rate * wheel_x[i])
             sliding = abs(u) * radius
-            combined = self._mu * (side + _GRIP_EPS) / (math.hypot(side, sliding) + _GRIP_EPS)
-            pull = abs(torque / radius - resistance) / max(loads[i], 1.0)  # what the contact must carry
-            friction.append(min(self._mu, max(combined, _HOLD * pull)))
-            damping.append(slope / speed)
-            offset.append((torque - slope * slip) * direction)
-            resistance_Nm.append(resistance * radius)
-            slips.append(slip)
-            sinkages.append(sinkage)
+            combined = mu * (side + _GRIP_EPS) / (hypot(side, sliding) + _GRIP_EPS)
+            carried = load if load > 1.0 else 1.0
+            pull = _HOLD * (abs(torque / radius - resistance) / carried)  # what the contact must carry
+            held = pull if pull > combined else combined
+            friction[i] = held if held < mu else mu
+            damping[i] = slope / speed
+            offset[i] = (torque - slope * slip) * direction
+            resistance_Nm[i] = resistance * radius
+            slips[i] = slip
+            sinkages[i] = sinkage
         self.write(model, data, damping, offset, resistance_Nm, friction)
         self.last_slip, self.last_sinkage = slips, sinkages
 
@@ -303,10 +344,10 @@ class SoilGround:
         """Set one period's `(4,)` slip-hinge damping and offsets, rolling-tendon torques and
         tread friction in `model` and `data` (what `update` evaluated, or one leg's row of
         `rover_sim.ground_batch.soil_settings`)."""
-        model.dof_damping[self.tread_dofs] = damping
-        data.qfrc_applied[self.tread_dofs] = offset
-        model.tendon_frictionloss[self.tendons] = resistance_Nm
-        model.geom_friction[self.tread_geoms, 0] = friction
+        model.dof_damping[self._tread_at] = damping
+        data.qfrc_applied[self._tread_at] = offset
+        model.tendon_frictionloss[self._tendon_at] = resistance_Nm
+        model.geom_friction[self._geom_at, 0] = friction
         self._settings = np.array([offset, damping, resistance_Nm], dtype=float)
 
     def _blended(self, soft: float, load: float, slip: float) -> list[float]:

@@ -100,3 +100,25 @@ def test_read_and_write_a_leg_row(world: RoverWorld) -> None:
     assert np.array_equal(written[1], datas[1].qfrc_applied[ground.tread_dofs])
     with pytest.raises(ValueError, match="LegInputs.loads_N"):
         LegInputs(qvel=inputs.qvel, command=inputs.command, loads_N=np.zeros((3, 4)), quat_wz=inputs.quat_wz)
+
+
+@pytest.mark.parametrize("indices", [[8, 10, 12, 14], [0, 1, 2, 3], [9, 11, 13, 15], [3, 7, 8, 9], [5], [4, 4, 4, 4],
+                                     [14, 12, 10, 8], [2, 5, 8]])
+def test_the_coupling_addresses_select_the_same_elements_as_slices(indices: list[int]) -> None:
+    from rover_sim.ground import _as_slice
+
+    values = np.arange(20.0) * 1.5
+    at = _as_slice(np.array(indices))
+    np.testing.assert_array_equal(values[at], values[np.array(indices)])
+    evenly = len(indices) > 1 and indices[1] > indices[0] and len(set(np.diff(indices).tolist())) == 1
+    assert isinstance(at, slice) == evenly
+    written, expected = np.zeros(20), np.zeros(20)
+    written[at], expected[np.array(indices)] = 7.0, 7.0
+    np.testing.assert_array_equal(written, expected)
+
+
+def test_the_vehicle_lays_its_coupling_addresses_out_evenly(world: RoverWorld) -> None:
+    """The rover's hub and tread hinges alternate, so `SoilGround.write` sets slices, not gathers."""
+    ground = world.ground
+    assert isinstance(ground, SoilGround)
+    assert all(isinstance(at, slice) for at in (ground._tread_at, ground._tendon_at, ground._geom_at))
