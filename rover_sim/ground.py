@@ -233,6 +233,8 @@ class SoilGround:
         self._loads, self._slips = table.loads_N.tolist(), table.slips.tolist()
         self._rows = np.stack([table.torque_Nm, table.slope_Nm, table.resistance_N, table.sinkage_m], axis=-1).tolist()
         self._slip_range = (self._slips[0], self._slips[-1])
+        self._load_range = (self._loads[0], self._loads[-1])
+        self._last_cells = (len(self._loads) - 2, len(self._slips) - 2)  # the highest lower-cell indices
         self.last_slip: list[float] = [0.0] * 4  # each wheel's slip at the last update
         self.last_sinkage: list[float] = [0.0] * 4  # and its sinkage, metres
         self._settings = np.zeros((3, 4))  # offsets, damping, resistance torques
@@ -280,8 +282,7 @@ class SoilGround:
         lo_slip, hi_slip = self._slip_range
         radius, mu, wheel_x = self.table.radius_m, self._mu, self._wheel_x
         grid_loads, grid_slips, rows = self._loads, self._slips, self._rows
-        lo_load, hi_load = grid_loads[0], grid_loads[-1]
-        last_load, last_slip = len(grid_loads) - 2, len(grid_slips) - 2
+        (lo_load, hi_load), (last_load, last_slip) = self._load_range, self._last_cells
         floor, hypot = _OMEGA_FLOOR, math.hypot
         damping, offset, resistance_Nm, friction = [0.0] * 4, [0.0] * 4, [0.0] * 4, [0.0] * 4
         slips, sinkages = [0.0] * 4, [0.0] * 4
@@ -363,9 +364,10 @@ class SoilGround:
     def _interpolate(self, load: float, slip: float, table: list[list[list[float]]] | None = None) -> list[float]:
         """Bilinear `[torque, slope, resistance, sinkage]` of one wheel (load and slip on the grid)."""
         loads, slips, rows = self._loads, self._slips, self._rows if table is None else table
-        load = max(loads[0], min(loads[-1], load))
-        li = min(bisect_right(loads, load) - 1, len(loads) - 2)
-        si = min(bisect_right(slips, slip) - 1, len(slips) - 2)
+        (lo_load, hi_load), (last_load, last_slip) = self._load_range, self._last_cells
+        load = max(lo_load, min(hi_load, load))
+        li = min(bisect_right(loads, load) - 1, last_load)
+        si = min(bisect_right(slips, slip) - 1, last_slip)
         lf = (load - loads[li]) / (loads[li + 1] - loads[li])
         sf = (slip - slips[si]) / (slips[si + 1] - slips[si])
         a, b, c, d = rows[li][si], rows[li][si + 1], rows[li + 1][si], rows[li + 1][si + 1]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
@@ -16,12 +17,15 @@ from rover_sim.scale import WorldScale
 from rover_sim.terrain import sample_terrain
 from rover_sim.world import PHYSICS_PRESETS, RoverWorld, build_world, physics_preset
 
+if TYPE_CHECKING:
+    from rover_sim.runs import LegJob
+
 METRES = WorldScale(horizontal_m=1.0, vertical_m=1.0)
 BOUNDS = (-10.0, 10.0, -6.0, 6.0)  # the sample grid of the test terrains, metres
 ElevationFn = Callable[[np.ndarray], np.ndarray]
 
 
-def short_townsend_jobs(count: int, seed: int) -> list:  # -> list[LegJob]
+def short_townsend_jobs(count: int, seed: int) -> list[LegJob]:
     """New rovers at random points of Townsend's middle, each with one 1-2 m leg (the short,
     smooth legs the Warp and 32-bit-rounding comparisons drive)."""
     from rover_sim.runs import LegJob

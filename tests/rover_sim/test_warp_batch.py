@@ -61,7 +61,9 @@ def driven(request: pytest.FixtureRequest) -> Driven:
     surface = get_surface("townsend", ground=request.param)
     mover = RoverMover(surface)
     twin = RoverMover(surface, physics=rounding_twin(mover.physics)).world
-    jobs = short_townsend_jobs(4, seed=0) if request.param == "rigid" else short_townsend_jobs(4, seed=0)[3:]
+    jobs = short_townsend_jobs(4, seed=0)
+    if request.param != "rigid":
+        jobs = jobs[3:]
     lanes = WarpLanes(mover.world, device="cpu")
     return Driven(cpu=Lanes(mover.world).run(jobs), floor=Lanes(twin).run(jobs), warp=lanes.run(jobs), lanes=lanes)
 
